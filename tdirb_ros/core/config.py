@@ -1,0 +1,322 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Bearing description: every model parameter, its unit, its allowed range and its source.
+
+A bearing is data, not code. :class:`BearingConfig` is a frozen dataclass in SI units whose
+field names carry the unit (``_m``, ``_pa``, ``_n``, ``_rad``; ``_deg`` only where a datasheet
+gives degrees). Each field's metadata states the unit, the allowed range and where the default
+comes from (the seed paper's Table 1, or ``model-spec.md`` section numbers where the paper is
+silent). :func:`load_config` reads a YAML file of these keys; :meth:`BearingConfig.with_overrides`
+applies ``KEY=VALUE`` strings (the CLI's ``--set``).
+
+Paper symbol -> field:
+
+=========  ==================================  ======
+symbol     field                               unit
+=========  ==================================  ======
+Z          rollers_per_row                     --
+alpha_i    inner_raceway_angle_deg             deg
+alpha_o    outer_raceway_angle_deg             deg
+epsilon    roller_half_angle_deg               deg
+l_we       effective_roller_length_m           m
+D_max      roller_large_diameter_m             m
+D_min      roller_small_diameter_m             m
+d_max      inner_contact_large_diameter_m      m
+d_min      inner_contact_small_diameter_m      m
+z_row      row_offset_m                        m
+E, nu      youngs_modulus_pa, poisson_ratio    Pa, --
+n_s        slices                              --
+mu         friction_coefficient                --
+h_f        flange_contact_height_m             m
+R_s        roller_end_radius_m                 m
+c_f        flange_contact_constant             N/m^1.5
+g          raceway_clearance_m                 m
+psi_0      first_roller_azimuth_rad            rad
+=========  ==================================  ======
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+import math
+from pathlib import Path
+from typing import Any, Dict, Mapping, Optional, Sequence
+
+import yaml
+
+ARRANGEMENTS = ('X', 'O')
+CROWN_PROFILES = ('iso_log', 'lundberg', 'johns_gohar', 'flat')
+STIFFNESS_LAWS = ('palmgren', 'iso')
+
+
+class ConfigError(ValueError):
+    """A bearing description that is malformed, out of range or geometrically impossible."""
+
+
+def _num(default: Any, unit: str, lo: float, hi: float, source: str, *,
+         integer: bool = False, optional: bool = False, lo_open: bool = False) -> Any:
+    return field(default=default, metadata={
+        'unit': unit, 'range': (lo, hi), 'source': source, 'integer': integer,
+        'optional': optional, 'lo_open': lo_open})
+
+
+def _choice(default: str, choices: Sequence[str], source: str) -> Any:
+    return field(default=default, metadata={'choices': tuple(choices), 'source': source})
+
+
+def _flag(default: bool, source: str) -> Any:
+    return field(default=default, metadata={'flag': True, 'source': source})
+
+
+@dataclass(frozen=True)
+class BearingConfig:
+    """
+    Geometry, material and model options of a two-row tapered roller bearing (SI).
+
+    The defaults are the paper's Table 1 bearing (Timken LM287649D) with the defaults of
+    ``model-spec.md`` section 10. Each field's metadata gives unit, range and source.
+    """
+
+    name: str = field(default='Timken LM287649D (seed paper, Table 1)',
+                      metadata={'text': True, 'source': 'label only'})
+    # --- geometry (paper Table 1) ---
+    arrangement: str = _choice('X', ARRANGEMENTS, "spec 2.2: TDI rows face-to-face ('X')")
+    rollers_per_row: int = _num(40, '-', 3, 500, 'paper Table 1', integer=True)
+    inner_raceway_angle_deg: float = _num(10.8, 'deg', 0.0, 45.0, 'paper Table 1',
+                                          lo_open=True)
+    outer_raceway_angle_deg: float = _num(12.5, 'deg', 0.0, 60.0, 'paper Table 1',
+                                          lo_open=True)
+    roller_half_angle_deg: float = _num(0.85, 'deg', 0.0, 10.0, 'paper Table 1', lo_open=True)
+    effective_roller_length_m: float = _num(0.15875, 'm', 0.0, 2.0, 'paper Table 1',
+                                            lo_open=True)
+    roller_large_diameter_m: float = _num(0.08344, 'm', 0.0, 1.0, 'paper Table 1',
+                                          lo_open=True)
+    roller_small_diameter_m: float = _num(0.07849, 'm', 0.0, 1.0, 'paper Table 1',
+                                          lo_open=True)
+    inner_contact_large_diameter_m: float = _num(1.05515, 'm', 0.0, 20.0, 'paper Table 1',
+                                                 lo_open=True)
+    inner_contact_small_diameter_m: float = _num(0.99495, 'm', 0.0, 20.0, 'paper Table 1',
+                                                 lo_open=True)
+    row_offset_m: float = _num(0.100, 'm', 0.0, 5.0,
+                               'spec 3.3: large-end faces 90.1 mm from the row centre plus '
+                               'a ~20 mm central rib (plausible 0.095-0.130 m)', lo_open=True)
+    youngs_modulus_pa: float = _num(208e9, 'Pa', 1e9, 1e12, 'paper Table 1')
+    poisson_ratio: float = _num(0.3, '-', 0.0, 0.5, 'paper Table 1', lo_open=True)
+    # --- model options ---
+    slices: int = _num(30, '-', 2, 400, 'spec 3.5 (C9: 30 slices within 0.2 % of 120 in '
+                       'case (a))', integer=True)
+    crown_profile: str = _choice('iso_log', CROWN_PROFILES,
+                                 'spec 4.2: paper uses a fully logarithmic roller (ISO/TS 16281)')
+    crown_factor: float = _num(0.00045, '-', 0.0, 0.01,
+                               'spec 4.2: ISO/TS 16281 value for tapered rollers')
+    crown_design_load_n: float = _num(100e3, 'N', 0.0, 1e9,
+                                      'our choice: ~ peak roller load of paper case (a); used '
+                                      'only by the lundberg and johns_gohar crowns',
+                                      lo_open=True)
+    stiffness_law: str = _choice('palmgren', STIFFNESS_LAWS,
+                                 'spec 4.1: Palmgren/Harris K1 = (3.84e-5)^(-10/9)')
+    friction_coefficient: float = _num(0.20, '-', 0.0, 1.0,
+                                       'spec 4.4/10.1: mu_z,max calibrated to the paper case (a)')
+    flange_contact_height_m: float = _num(0.025, 'm', 0.0, 1.0,
+                                          'spec 3.6: ~0.6 x D_max/2, usual TRB practice')
+    roller_end_radius_m: Optional[float] = _num(
+        None, 'm', 0.0, 1e3, 'spec 3.6: default 0.9 x (apex distance + L_r/2)',
+        optional=True, lo_open=True)
+    flange_contact_constant: Optional[float] = _num(
+        None, 'N/m^1.5', 0.0, 1e30, 'spec 3.6: default (4/3) E* sqrt(R_s), sphere on flat',
+        optional=True, lo_open=True)
+    raceway_clearance_m: float = _num(0.0, 'm', -1e-3, 1e-3,
+                                      'spec 4.5: zero clearance (paper: zero axial preload); '
+                                      'negative = interference (preload)')
+    flange_gap_m: float = _num(0.0, 'm', -1e-3, 1e-3, 'spec 4.5: zero rib gap')
+    first_roller_azimuth_rad: float = _num(0.0, 'rad', -math.tau, math.tau,
+                                           'spec 2.1: roller 0 at the bottom (psi = 0)')
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            _check_field(f, getattr(self, f.name))
+        _check_geometry(self)
+
+    def with_overrides(self, overrides: Mapping[str, Any]) -> 'BearingConfig':
+        """
+        Return a copy with some fields replaced.
+
+        Parameters
+        ----------
+        overrides : mapping
+            Field name -> new value. Strings are parsed as YAML scalars (``'0.1'`` -> 0.1).
+
+        Returns
+        -------
+        BearingConfig
+            The validated copy. Raises :class:`ConfigError` naming a bad key or value.
+
+        """
+        values = dataclasses.asdict(self)
+        for key, value in overrides.items():
+            if key not in values:
+                raise ConfigError(f'unknown bearing key {key!r} (known: {", ".join(values)})')
+            values[key] = _parse_scalar(value) if isinstance(value, str) else value
+        return BearingConfig(**values)
+
+    def describe(self) -> Dict[str, Dict[str, Any]]:
+        """Return {key: {'value', 'unit', 'range', 'source'}} for documentation and --help."""
+        out = {}
+        for f in dataclasses.fields(self):
+            entry = {'value': getattr(self, f.name), 'source': f.metadata.get('source', '')}
+            if 'unit' in f.metadata:
+                entry['unit'] = f.metadata['unit']
+                entry['range'] = f.metadata['range']
+            if 'choices' in f.metadata:
+                entry['choices'] = f.metadata['choices']
+            out[f.name] = entry
+        return out
+
+
+def _parse_scalar(text: str) -> Any:
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+
+
+def _check_field(f: dataclasses.Field, value: Any) -> None:
+    meta = f.metadata
+    name = f.name
+    if meta.get('text'):
+        if not isinstance(value, str):
+            raise ConfigError(f'{name} must be a string, not {value!r}')
+        return
+    if 'choices' in meta:
+        if value not in meta['choices']:
+            raise ConfigError(f'{name} = {value!r} is not one of {", ".join(meta["choices"])}')
+        return
+    if meta.get('flag'):
+        if not isinstance(value, bool):
+            raise ConfigError(f'{name} must be true or false, not {value!r}')
+        return
+    if value is None and meta.get('optional'):
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f'{name} must be a number [{meta["unit"]}], not {value!r}')
+    if meta.get('integer') and int(value) != value:
+        raise ConfigError(f'{name} must be an integer, not {value!r}')
+    lo, hi = meta['range']
+    low_ok = value > lo if meta.get('lo_open') else value >= lo
+    if not (math.isfinite(value) and low_ok and value <= hi):
+        bracket = '(' if meta.get('lo_open') else '['
+        raise ConfigError(f'{name} = {value!r} is out of range {bracket}{lo:g}, {hi:g}] '
+                          f'[{meta["unit"]}]')
+
+
+def _check_geometry(c: BearingConfig) -> None:
+    """Refuse geometry that cannot exist (spec 3.2 consistency checks)."""
+    a_i, a_o = math.radians(c.inner_raceway_angle_deg), math.radians(c.outer_raceway_angle_deg)
+    eps = math.radians(c.roller_half_angle_deg)
+    # Datasheet angles are rounded to 0.01 deg, so allow that much (spec 3.2: (a_o - a_i)/2 = eps).
+    if abs((c.outer_raceway_angle_deg - c.inner_raceway_angle_deg) / 2
+           - c.roller_half_angle_deg) > 0.01:
+        raise ConfigError(
+            'roller_half_angle_deg must equal (outer_raceway_angle_deg - '
+            f'inner_raceway_angle_deg)/2 = {(c.outer_raceway_angle_deg - c.inner_raceway_angle_deg) / 2:g}'
+            f' within 0.01 deg, not {c.roller_half_angle_deg:g}')
+    if c.roller_large_diameter_m <= c.roller_small_diameter_m:
+        raise ConfigError('roller_large_diameter_m must exceed roller_small_diameter_m '
+                          f'({c.roller_large_diameter_m:g} <= {c.roller_small_diameter_m:g})')
+    if c.inner_contact_large_diameter_m <= c.inner_contact_small_diameter_m:
+        raise ConfigError('inner_contact_large_diameter_m must exceed '
+                          'inner_contact_small_diameter_m')
+    roller_length = (c.roller_large_diameter_m - c.roller_small_diameter_m) / (2 * math.tan(eps))
+    if c.effective_roller_length_m > roller_length * (1 + 1e-9):
+        raise ConfigError(
+            f'effective_roller_length_m = {c.effective_roller_length_m:g} exceeds the roller '
+            f'length {roller_length:.6g} m implied by the diameters and roller_half_angle_deg')
+    mean_d = (c.roller_large_diameter_m + c.roller_small_diameter_m) / 2
+    r_im = (c.inner_contact_large_diameter_m + c.inner_contact_small_diameter_m) / 4
+    r_c = r_im + mean_d / 2 * math.cos(eps) * math.cos(a_i)
+    if c.rollers_per_row * c.roller_large_diameter_m >= 2 * math.pi * r_c:
+        raise ConfigError(
+            f'rollers_per_row = {c.rollers_per_row} rollers of {c.roller_large_diameter_m:g} m do '
+            f'not fit on the pitch circle (circumference {2 * math.pi * r_c:.4g} m)')
+    # The three cone apexes must meet on the axis (spec 3.2 apex check); 1 % of the apex
+    # distance allows datasheet rounding (the paper's bearing agrees to 0.03 %).
+    h_d = mean_d / 2 * math.cos(eps)
+    r_om = r_c + h_d * math.cos(a_o)
+    apex_i = -h_d * math.sin(a_i) + r_im / math.tan(a_i)
+    apex_m = r_c / math.tan((a_i + a_o) / 2)
+    apex_o = h_d * math.sin(a_o) + r_om / math.tan(a_o)
+    spread = max(apex_i, apex_m, apex_o) - min(apex_i, apex_m, apex_o)
+    if spread > 0.01 * apex_m:
+        raise ConfigError(
+            f'the raceway and roller cone apexes do not meet (spread {spread:.4g} m over an apex '
+            f'distance of {apex_m:.4g} m): check the angles against the diameters')
+    if c.flange_contact_height_m >= c.roller_large_diameter_m / 2:
+        raise ConfigError(f'flange_contact_height_m = {c.flange_contact_height_m:g} must be below '
+                          f'the roller large-end radius {c.roller_large_diameter_m / 2:g} m')
+    if c.roller_end_radius_m is not None and c.roller_end_radius_m <= c.flange_contact_height_m:
+        raise ConfigError('roller_end_radius_m must exceed flange_contact_height_m')
+
+
+def load_config(path: Optional[Path] = None,
+                overrides: Optional[Mapping[str, Any]] = None) -> BearingConfig:
+    """
+    Read a bearing YAML file (flat ``key: value``) and apply overrides.
+
+    Parameters
+    ----------
+    path : Path, optional
+        YAML file; ``None`` means the built-in defaults (the paper's bearing).
+    overrides : mapping, optional
+        Field name -> value (strings are parsed as YAML scalars), applied after the file.
+
+    Returns
+    -------
+    BearingConfig
+        Raises :class:`ConfigError` naming the file, key and value on any problem.
+
+    """
+    base = BearingConfig()
+    if path is not None:
+        path = Path(path)
+        try:
+            data = yaml.safe_load(path.read_text())
+        except OSError as err:
+            raise ConfigError(f'cannot read bearing config {path}: {err.strerror}') from err
+        except yaml.YAMLError as err:
+            raise ConfigError(f'{path}: not valid YAML: {err}') from err
+        if data is None:
+            data = {}
+        if not isinstance(data, dict):
+            raise ConfigError(f'{path}: expected a mapping of key: value, got {type(data).__name__}')
+        try:
+            base = base.with_overrides(data)
+        except ConfigError as err:
+            raise ConfigError(f'{path}: {err}') from err
+    if overrides:
+        base = base.with_overrides(overrides)
+    return base
+
+
+def parse_overrides(items: Sequence[str]) -> Dict[str, str]:
+    """Turn ``['KEY=VALUE', ...]`` into a dict; raise :class:`ConfigError` on a malformed item."""
+    out = {}
+    for item in items:
+        key, sep, value = item.partition('=')
+        if not sep or not key.strip():
+            raise ConfigError(f'--set expects KEY=VALUE, not {item!r}')
+        out[key.strip()] = value.strip()
+    return out

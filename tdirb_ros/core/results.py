@@ -1,0 +1,245 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Solve results in SI: per-roller loads and pressures, per-row summaries, the ring state.
+
+Array axes: ``(row, roller)`` = ``(2, Z)`` and ``(row, roller, slice)`` = ``(2, Z, n_s)``;
+row 0 is the paper's row M = 1; roller j sits at azimuth psi_0 + 2 pi j / Z from +x towards +y.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Any, Dict, List, TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .units import DISPLACEMENT_TO_SI, LOAD_TO_SI, MM_TO_M, MPA_TO_PA
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .solver import BearingModel, LoadCase
+
+# A roller is "not in contact" when its inner raceway load is below this fraction of the
+# bearing's largest inner raceway load (spec 8).
+NON_CONTACT_FRACTION = 1e-3
+
+
+@dataclass(frozen=True)
+class SolveState:
+    """Opaque warm-start state: ring displacement and roller motions (core units)."""
+
+    delta: NDArray[np.float64]
+    w: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class RowSummary:
+    """
+    Per-row figures an operator reads first.
+
+    ``max_load`` is the largest raceway contact load, max(Q_i, Q_o) over the row's rollers [N],
+    at ``max_load_azimuth`` [rad]. ``non_contact_rollers`` are the indices j with Q_i below
+    1e-3 of the bearing's largest Q_i; ``non_contact_arc`` is their count times 2 pi / Z [rad].
+    """
+
+    row: int
+    max_load: float
+    max_load_azimuth: float
+    max_load_roller: int
+    max_flange_load: float
+    max_pressure: float
+    loaded_rollers: int
+    non_contact_rollers: List[int]
+    non_contact_arc: float
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    """
+    Outcome of one solve, in SI.
+
+    Attributes
+    ----------
+    converged, status, iterations, roller_iterations, residual, solve_time :
+        Convergence flag, status word, outer (ring) iterations, total roller Newton iterations,
+        final max scaled ring residual (dimensionless) and wall time [s].
+    displacement : (5,) ring displacement (x, y, z [m], tilt_x, tilt_y [rad]).
+    load : (5,) load vector (Fx, Fy, Fz [N], Mx, My [N m]): applied for load-controlled DOFs,
+        the reaction needed to hold a displacement-controlled DOF.
+    controlled : (5,) bool, True where the DOF was displacement-controlled (prescribed).
+    applied : (5,) the case's loads as given (for prescribed DOFs: what the input said).
+    outer_ring_reaction : (5,) sum of the roller forces on the outer ring (spec 6.3).
+    azimuth : (Z,) roller azimuth [rad].
+    inner, outer, flange : (2, Z) contact loads Q_i, Q_o, Q_f [N].
+    roller_radial, roller_axial, roller_tilt : (2, Z) roller displacement [m] and tilt [rad].
+    slice_inner, slice_outer : (2, Z, n_s) slice loads [N].
+    pressure_inner, pressure_outer : (2, Z, n_s) Hertz maximum pressure per slice [Pa].
+    max_pressure : (2, Z) largest slice pressure of each roller (either raceway) [Pa].
+    rows : two :class:`RowSummary`.
+    state : :class:`SolveState` for a warm start.
+
+    """
+
+    converged: bool
+    status: str
+    iterations: int
+    roller_iterations: int
+    residual: float
+    solve_time: float
+    displacement: NDArray[np.float64]
+    load: NDArray[np.float64]
+    controlled: NDArray[np.bool_]
+    applied: NDArray[np.float64]
+    outer_ring_reaction: NDArray[np.float64]
+    azimuth: NDArray[np.float64]
+    inner: NDArray[np.float64]
+    outer: NDArray[np.float64]
+    flange: NDArray[np.float64]
+    roller_radial: NDArray[np.float64]
+    roller_axial: NDArray[np.float64]
+    roller_tilt: NDArray[np.float64]
+    slice_inner: NDArray[np.float64]
+    slice_outer: NDArray[np.float64]
+    pressure_inner: NDArray[np.float64]
+    pressure_outer: NDArray[np.float64]
+    max_pressure: NDArray[np.float64]
+    rows: List[RowSummary]
+    state: SolveState
+
+    def to_dict(self, slices: bool = False) -> Dict[str, Any]:
+        """
+        Return the JSON object of ``tdirb solve --json`` (SI; see the README for the keys).
+
+        Parameters
+        ----------
+        slices : bool
+            Also include slice loads and pressures (row x roller x slice).
+
+        """
+        names = ('x', 'y', 'z', 'tilt_x', 'tilt_y')
+        loads = ('fx', 'fy', 'fz', 'mx', 'my')
+        out = {
+            'converged': bool(self.converged),
+            'status': self.status,
+            'iterations': int(self.iterations),
+            'roller_iterations': int(self.roller_iterations),
+            'residual': float(self.residual),
+            'solve_time': float(self.solve_time),
+            'displacement': {k: float(v) for k, v in zip(names, self.displacement)},
+            'load': {k: float(v) for k, v in zip(loads, self.load)},
+            'prescribed': {k: bool(v) for k, v in zip(names, self.controlled)},
+            'outer_ring_reaction': {k: float(v) for k, v in zip(loads, self.outer_ring_reaction)},
+            'azimuth': self.azimuth.tolist(),
+            'rows': [],
+        }
+        for r in self.rows:
+            i = r.row - 1
+            row = {
+                'row': r.row,
+                'inner': self.inner[i].tolist(),
+                'outer': self.outer[i].tolist(),
+                'flange': self.flange[i].tolist(),
+                'max_pressure': self.max_pressure[i].tolist(),
+                'max_load': r.max_load,
+                'max_load_azimuth': r.max_load_azimuth,
+                'max_flange_load': r.max_flange_load,
+                'loaded_rollers': r.loaded_rollers,
+                'non_contact_rollers': list(r.non_contact_rollers),
+                'non_contact_arc': r.non_contact_arc,
+                'roller_radial': self.roller_radial[i].tolist(),
+                'roller_axial': self.roller_axial[i].tolist(),
+                'roller_tilt': self.roller_tilt[i].tolist(),
+            }
+            if slices:
+                row['slice_inner'] = self.slice_inner[i].tolist()
+                row['slice_outer'] = self.slice_outer[i].tolist()
+                row['pressure_inner'] = self.pressure_inner[i].tolist()
+                row['pressure_outer'] = self.pressure_outer[i].tolist()
+            out['rows'].append(row)
+        return out
+
+
+def hertz_pressure(line_load, r_eq, e_star):
+    """
+    Hertz maximum line-contact pressure p0 = sqrt(q' E* / (pi R_eq))  (spec 8).
+
+    Parameters
+    ----------
+    line_load : array
+        Line load q' = q / dl [N/mm].
+    r_eq : array
+        Equivalent radius [mm].
+    e_star : float
+        E / (2 (1 - nu^2)) [MPa].
+
+    Returns
+    -------
+    array
+        Pressure [MPa].
+
+    """
+    return np.sqrt(np.maximum(line_load, 0.0) * e_star / (math.pi * r_eq))
+
+
+def build_result(model: 'BearingModel', case: 'LoadCase', delta, w, ev, status, iterations,
+                 roller_iterations, residual, solve_time) -> SolveResult:
+    """Assemble a :class:`SolveResult` (SI) from the final core state."""
+    g = model.geometry
+    z = g.n_rollers
+    shape = (2, z)
+    q_i, q_o = ev.load
+    slice_i = q_i.reshape(2, z, -1)
+    slice_o = q_o.reshape(2, z, -1)
+    p_i = hertz_pressure(slice_i / g.dl, g.r_eq_i[:, None, :], g.e_star) * MPA_TO_PA
+    p_o = hertz_pressure(slice_o / g.dl, g.r_eq_o[:, None, :], g.e_star) * MPA_TO_PA
+    max_p = np.maximum(p_i.max(axis=2), p_o.max(axis=2))
+    inner = ev.q_i.reshape(shape)
+    outer = ev.q_o.reshape(shape)
+    flange = ev.q_f.reshape(shape)
+    free = case.free
+    ring_load = -model._ring_force(ev)            # external load the ring is in balance with
+    load = np.where(free, np.array(case.loads) * (1.0 / LOAD_TO_SI), ring_load) * LOAD_TO_SI
+    # Outer-ring check (spec 6.3): sum T^T (G_o - mu Q_o f_o).
+    g_o = np.empty_like(w)
+    g_o[:, :2] = g.n_o * ev.q_o[:, None]
+    g_o[:, 2] = -g.sign * (q_o @ g.s_k)
+    outer_gen = g_o - (g.mu * ev.q_o)[:, None] * g.f_o
+    outer_reaction = (model._t_flat.T @ outer_gen.ravel()) * LOAD_TO_SI
+    azimuth = g.psi[:z].copy()
+    peak_inner = inner.max()
+    rows = []
+    raceway = np.maximum(inner, outer)
+    for i in range(2):
+        j = int(np.argmax(raceway[i]))
+        non_contact = np.nonzero(inner[i] < NON_CONTACT_FRACTION * peak_inner)[0] \
+            if peak_inner > 0.0 else np.arange(z)
+        rows.append(RowSummary(
+            row=i + 1, max_load=float(raceway[i, j]), max_load_azimuth=float(azimuth[j]),
+            max_load_roller=j, max_flange_load=float(flange[i].max()),
+            max_pressure=float(max_p[i].max()), loaded_rollers=int(z - non_contact.size),
+            non_contact_rollers=[int(k) for k in non_contact],
+            non_contact_arc=float(non_contact.size * 2.0 * math.pi / z)))
+    return SolveResult(
+        converged=status.startswith('converged'), status=status, iterations=iterations,
+        roller_iterations=roller_iterations, residual=float(residual), solve_time=solve_time,
+        displacement=delta * DISPLACEMENT_TO_SI, load=load, controlled=~free,
+        applied=np.array(case.loads), outer_ring_reaction=outer_reaction, azimuth=azimuth,
+        inner=inner, outer=outer, flange=flange,
+        roller_radial=w[:, 0].reshape(shape) * MM_TO_M,
+        roller_axial=w[:, 1].reshape(shape) * MM_TO_M, roller_tilt=w[:, 2].reshape(shape),
+        slice_inner=slice_i, slice_outer=slice_o, pressure_inner=p_i, pressure_outer=p_o,
+        max_pressure=max_p, rows=rows, state=SolveState(delta.copy(), w.copy()))

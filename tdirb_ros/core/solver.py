@@ -1,0 +1,487 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Quasi-static sliced load distribution of a two-row tapered roller bearing (spec 5-7).
+
+Nested Newton (spec 7.1): for a ring displacement delta, every roller's 3x3 equilibrium
+(S-12) is solved by a damped Newton vectorised over all 2 Z rollers; the ring's free DOFs are
+moved by Newton on the condensed (Schur-complement) tangent (S-14). The ring step carries the
+roller predictor dw = -A^-1 (R_w + P T d_delta), so a warm-started roller solve usually needs
+one correction. Everything here is in N / mm / rad (see :mod:`.units`); :meth:`BearingModel.solve`
+takes and returns SI.
+
+Array axes: rollers ``(n,)`` with ``n = 2 Z`` (row-major, row 0 = paper row M = 1), in-plane
+vectors ``(n, 3)`` as (r, z, rot), tangents ``(n, 3, 3)``, slices ``(n, n_s)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+import time
+from typing import Optional, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .config import BearingConfig
+from .geometry import build_geometry, Geometry
+from .results import build_result, SolveResult, SolveState
+from .units import DISPLACEMENT_TO_INTERNAL, LOAD_TO_INTERNAL
+
+DOF_NAMES = ('x', 'y', 'z', 'tilt_x', 'tilt_y')
+# Largest load magnitude accepted (N, or N m for moments): 1e9 N is ~100x the static rating
+# of the largest bearings built; anything above is a unit mistake, not a load.
+MAX_ABS_LOAD = 1e9
+# Largest prescribed displacement accepted: 10 mm / 0.1 rad are far beyond the small-
+# displacement kinematics of spec 1.4 (which is checked at 4 mrad).
+MAX_ABS_DISPLACEMENT = (0.01, 0.01, 0.01, 0.1, 0.1)
+
+
+class InputError(ValueError):
+    """A load case the model cannot take (non-finite, absurd, or malformed)."""
+
+
+@dataclass(frozen=True)
+class LoadCase:
+    """
+    One load case in SI, with mixed control per DOF (spec 2.1).
+
+    ``loads`` are (Fx, Fy, Fz [N], Mx, My [N m]) on the inner ring. ``prescribed`` has one
+    entry per DOF (x, y, z [m], tilt_x, tilt_y [rad]): ``None`` means the DOF is load-controlled
+    (free), a number means it is displacement-controlled and its load is a reaction output.
+    """
+
+    loads: tuple = (0.0, 0.0, 0.0, 0.0, 0.0)
+    prescribed: tuple = (None, None, None, None, None)
+
+    def __post_init__(self) -> None:
+        if len(self.loads) != 5 or len(self.prescribed) != 5:
+            raise InputError('loads and prescribed must have 5 entries (x, y, z, tilt_x, tilt_y)')
+        names = ('fx', 'fy', 'fz', 'mx', 'my')
+        for name, value in zip(names, self.loads):
+            _check_number(name, value, MAX_ABS_LOAD, 'N' if name[0] == 'f' else 'N m')
+        for name, value, limit in zip(DOF_NAMES, self.prescribed, MAX_ABS_DISPLACEMENT):
+            if value is not None:
+                _check_number(name, value, limit, 'm' if len(name) == 1 else 'rad')
+        object.__setattr__(self, 'loads', tuple(float(v) for v in self.loads))
+        object.__setattr__(self, 'prescribed', tuple(
+            None if v is None else float(v) for v in self.prescribed))
+
+    @classmethod
+    def from_components(cls, fx=0.0, fy=0.0, fz=0.0, mx=0.0, my=0.0, x=None, y=None, z=None,
+                        tilt_x=None, tilt_y=None) -> 'LoadCase':
+        """Build a case from named components (SI); a given tilt or displacement is prescribed."""
+        return cls((fx, fy, fz, mx, my), (x, y, z, tilt_x, tilt_y))
+
+    @property
+    def free(self) -> NDArray[np.bool_]:
+        """Mask of the load-controlled DOFs, (5,)."""
+        return np.array([p is None for p in self.prescribed])
+
+
+def _check_number(name: str, value, limit: float, unit: str) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise InputError(f'{name} must be a number [{unit}], not {value!r}')
+    if not math.isfinite(value):
+        raise InputError(f'{name} is not finite ({value!r})')
+    if abs(value) > limit:
+        raise InputError(f'{name} = {value:g} {unit} is beyond the accepted magnitude '
+                         f'{limit:g} {unit} (a unit mistake?)')
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Bounds and tolerances of a solve (spec 7.3-7.4)."""
+
+    max_iterations: int = 60          # outer (ring) iterations
+    tolerance: float = 1e-7           # max scaled ring residual (spec 7.4)
+    stall_tolerance: float = 1e-5     # accepted when the iteration stalls below this (7.4)
+    max_roller_iterations: int = 40   # per roller solve (spec 7.3)
+    max_time_s: Optional[float] = None  # wall-clock budget; None = unbounded time
+
+
+class _Eval:
+    """Roller contact state for a set of rollers: residuals, loads and tangents (S-11..S-14)."""
+
+    __slots__ = ('r', 'a', 'p', 'ring', 'q_i', 'q_o', 'q_f', 'load')
+    _per_roller = ('r', 'a', 'p', 'ring', 'q_i', 'q_o', 'q_f')
+
+    def take(self, idx, other: '_Eval') -> None:
+        """Copy the per-roller arrays of ``other`` into rows ``idx`` of this state."""
+        for name in self._per_roller:
+            getattr(self, name)[idx] = getattr(other, name)
+
+
+class _RollerSet:
+    """Per-roller constants of a subset of rollers (full set when ``idx`` is None)."""
+
+    __slots__ = ('n_i', 'n_o', 'aa_i', 'aa_o', 'b_f', 'bb_f', 'f_i', 'f_o', 'sign')
+
+    def __init__(self, geo: Geometry, idx=None):
+        sel = slice(None) if idx is None else idx
+        self.n_i = geo.n_i[sel]
+        self.n_o = geo.n_o[sel]
+        self.b_f = geo.b_f[sel]
+        self.f_i = geo.f_i[sel]
+        self.f_o = geo.f_o[sel]
+        self.sign = geo.sign[sel]
+        self.aa_i = self.n_i[:, :, None] * self.n_i[:, None, :]
+        self.aa_o = self.n_o[:, :, None] * self.n_o[:, None, :]
+        self.bb_f = self.b_f[:, :, None] * self.b_f[:, None, :]
+
+    def subset(self, idx) -> '_RollerSet':
+        new = object.__new__(_RollerSet)
+        for name in self.__slots__:
+            setattr(new, name, getattr(self, name)[idx])
+        return new
+
+
+class BearingModel:
+    """
+    A bearing ready to solve: the geometry is derived once, solves keep no state.
+
+    Parameters
+    ----------
+    config : BearingConfig
+        The bearing description (SI, validated).
+
+    """
+
+    def __init__(self, config: Optional[BearingConfig] = None):
+        self.config = config if config is not None else BearingConfig()
+        self.geometry = build_geometry(self.config)
+        g = self.geometry
+        self._all = _RollerSet(g)
+        self._t_flat = g.t_matrix.reshape(-1, 5)          # (3n, 5) for u = T delta, T^T g
+        self._s_k2 = g.s_k ** 2
+        self._cdl = g.c_slice * g.dl
+        self._roller_scale = np.array([1.0, 1.0, 2.0 / g.l_we])   # spec 7.3 scaled norm
+
+    # ------------------------------------------------------------------ public API (SI)
+    def solve(self, case: LoadCase, start: Optional[SolveState] = None,
+              options: Optional[SolverOptions] = None) -> SolveResult:
+        """
+        Solve one load case (SI in, SI out); warm-start from ``start`` if given.
+
+        Parameters
+        ----------
+        case : LoadCase
+            Loads [N, N m] and prescribed displacements [m, rad].
+        start : SolveState, optional
+            ``result.state`` of an earlier solve of the same model (warm start).
+        options : SolverOptions, optional
+            Iteration and time bounds.
+
+        Returns
+        -------
+        SolveResult
+            Always returned; ``converged`` and ``status`` tell whether it is an equilibrium.
+
+        """
+        opts = options if options is not None else SolverOptions()
+        t0 = time.perf_counter()
+        loads = np.array(case.loads) * LOAD_TO_INTERNAL
+        free = case.free
+        prescribed = np.array([0.0 if p is None else p for p in case.prescribed]) \
+            * DISPLACEMENT_TO_INTERNAL
+        delta, w = self._initial_state(loads, free, prescribed, start)
+        out = self._newton(loads, free, delta, w, opts, t0)
+        delta, w, status, iterations, roller_iterations, residual = out
+        ev = self._evaluate(self._all, self._u(delta) - w, w, jacobian=False, slices=True)
+        return build_result(self, case, delta, w, ev, status, iterations, roller_iterations,
+                            residual, time.perf_counter() - t0)
+
+    # ------------------------------------------------------------------ internals (N mm)
+    def _u(self, delta):
+        """Inner-ring motion at every roller centre, u = T delta (S-10), (n, 3)."""
+        return (self._t_flat @ delta).reshape(-1, 3)
+
+    def _ring_force(self, ev: _Eval):
+        """Sum over rollers of T^T g_j with g_j = -(G_i + G_f + mu Q_i f_i)  (S-13), (5,)."""
+        return -(self._t_flat.T @ ev.ring.ravel())
+
+    def _initial_state(self, loads, free, prescribed, start):
+        n = self.geometry.n_total
+        if start is not None and start.delta.shape == (5,) and start.w.shape == (n, 3) \
+                and np.all(np.isfinite(start.delta)) and np.all(np.isfinite(start.w)):
+            delta = start.delta.copy()
+            w = start.w.copy()
+        else:
+            # Cold start (spec 7.4): free translations 0.03 mm along the applied force.
+            delta = np.zeros(5)
+            w = np.zeros((n, 3))
+            force = np.where(free[:3], loads[:3], 0.0)
+            norm = np.linalg.norm(force)
+            if norm > 0.0:
+                delta[:3] = 0.03 * force / norm
+        delta[~free] = prescribed[~free]
+        return delta, w
+
+    def _evaluate(self, rs: _RollerSet, d, w, jacobian=True, slices=False) -> _Eval:
+        """
+        Contact state of a set of rollers for relative motion d = u - w and roller motion w.
+
+        Implements the approaches (S-11), the slice law (S-6), the flange law (S-8), the
+        roller residual (S-12) and, with ``jacobian``, the tangents P and A (S-14).
+        """
+        g = self.geometry
+        mu = g.mu
+        lever = -rs.sign                     # b_k rot component = -s s_k  (S-11)
+        # approaches, (n, n_s)
+        d_i = (rs.n_i[:, 0] * d[:, 0] + rs.n_i[:, 1] * d[:, 1])[:, None] \
+            + (lever * d[:, 2])[:, None] * g.s_k - (g.h_k + g.clearance)
+        d_o = (rs.n_o[:, 0] * w[:, 0] + rs.n_o[:, 1] * w[:, 1])[:, None] \
+            + (lever * w[:, 2])[:, None] * g.s_k - (g.h_k + g.clearance)
+        np.maximum(d_i, 0.0, out=d_i)
+        np.maximum(d_o, 0.0, out=d_o)
+        root_i = d_i ** (1.0 / 9.0)
+        root_o = d_o ** (1.0 / 9.0)
+        q_i = self._cdl * d_i * root_i       # q = c dl <delta>^(10/9)   Eq. (12), S-6
+        q_o = self._cdl * d_o * root_o
+        big_q_i = q_i.sum(axis=1)
+        big_q_o = q_o.sum(axis=1)
+        m_i = lever * (q_i @ g.s_k)
+        m_o = lever * (q_o @ g.s_k)
+        d_f = np.maximum(np.einsum('ij,ij->i', d, rs.b_f) - g.flange_gap, 0.0)
+        sqrt_f = np.sqrt(d_f)
+        q_f = g.c_f * d_f * sqrt_f           # Q_f = c_f <delta_f>^(3/2)   Eq. (15), S-8
+
+        g_i = np.empty_like(d)
+        g_i[:, :2] = rs.n_i * big_q_i[:, None]
+        g_i[:, 2] = m_i
+        g_o = np.empty_like(d)
+        g_o[:, :2] = rs.n_o * big_q_o[:, None]
+        g_o[:, 2] = m_o
+        ring = g_i + q_f[:, None] * rs.b_f + (mu * big_q_i)[:, None] * rs.f_i
+        ev = _Eval()
+        ev.ring = ring
+        ev.r = ring - g_o + (mu * big_q_o)[:, None] * rs.f_o - g.k_reg * w     # S-12
+        ev.q_i, ev.q_o, ev.q_f = big_q_i, big_q_o, q_f
+        ev.load = (q_i, q_o) if slices else None
+        if not jacobian:
+            ev.a = ev.p = None
+            return ev
+        k_i = (10.0 / 9.0) * self._cdl * root_i   # slice tangents, S-14
+        k_o = (10.0 / 9.0) * self._cdl * root_o
+        k_f = 1.5 * g.c_f * sqrt_f
+        big_k_i, grad_i = self._slice_tangent(rs.n_i, rs.aa_i, lever, k_i)
+        big_k_o, grad_o = self._slice_tangent(rs.n_o, rs.aa_o, lever, k_o)
+        p = big_k_i + k_f[:, None, None] * rs.bb_f \
+            + mu * rs.f_i[:, :, None] * grad_i[:, None, :]
+        a = -p - big_k_o + mu * rs.f_o[:, :, None] * grad_o[:, None, :]
+        a[:, [0, 1, 2], [0, 1, 2]] -= g.k_reg
+        ev.p, ev.a = p, a
+        return ev
+
+    def _slice_tangent(self, n, aa, lever, k):
+        """K = sum_k k b b^T and grad Q = sum_k k b for b = (n_r, n_z, lever s_k)  (S-14)."""
+        s0 = k.sum(axis=1)
+        s1 = lever * (k @ self.geometry.s_k)
+        s2 = k @ self._s_k2
+        big_k = np.empty((k.shape[0], 3, 3))
+        big_k[:, :2, :2] = aa * s0[:, None, None]
+        big_k[:, :2, 2] = n * s1[:, None]
+        big_k[:, 2, :2] = big_k[:, :2, 2]
+        big_k[:, 2, 2] = s2
+        grad = np.empty((k.shape[0], 3))
+        grad[:, :2] = n * s0[:, None]
+        grad[:, 2] = s1
+        return big_k, grad
+
+    def _roller_error(self, ev: _Eval, w):
+        """Scaled roller residual, min of with and without regularisation (spec 7.3), (n,)."""
+        sc = self._roller_scale
+        e1 = np.abs(ev.r * sc).max(axis=1)
+        e2 = np.abs((ev.r + self.geometry.k_reg * w) * sc).max(axis=1)
+        return np.minimum(e1, e2)
+
+    def _equilibrate(self, u, w, tol, max_iterations):
+        """
+        Damped Newton on all rollers at once for a fixed ring motion u (spec 7.3).
+
+        Returns (w, ev, converged, iterations); ``ev`` has tangents at the returned w.
+        """
+        rs = self._all
+        w = w.copy()
+        ev = self._evaluate(rs, u - w, w)
+        sc = self._roller_scale
+        for it in range(max_iterations):
+            err = self._roller_error(ev, w)
+            active = (err > tol) & (ev.q_i + ev.q_o + ev.q_f >= 10.0 * tol)
+            if not active.any():
+                return w, ev, True, it
+            idx = np.nonzero(active)[0]
+            step = -np.linalg.solve(ev.a[idx], ev.r[idx][:, :, None])[:, :, 0]
+            # Step limit (spec 7.3): |dv| <= 0.02 mm, |dphi| <= 5e-4 rad, whole step scaled.
+            limit = np.minimum(0.02 / np.maximum(np.abs(step[:, :2]).max(axis=1), 1e-300),
+                               5e-4 / np.maximum(np.abs(step[:, 2]), 1e-300))
+            step *= np.minimum(limit, 1.0)[:, None]
+            merit0 = ((ev.r[idx] * sc) ** 2).sum(axis=1)
+            sub_rs = rs.subset(idx)
+            alpha = np.ones(idx.size)
+            pending = np.ones(idx.size, dtype=bool)
+            for _halving in range(13):         # Armijo, factor 1/2, at most 12 halvings
+                p_idx = np.nonzero(pending)[0]
+                w_try = w[idx[p_idx]] + alpha[p_idx, None] * step[p_idx]
+                rs_try = sub_rs if p_idx.size == idx.size else sub_rs.subset(p_idx)
+                ev_try = self._evaluate(rs_try, u[idx[p_idx]] - w_try, w_try)
+                merit = ((ev_try.r * sc) ** 2).sum(axis=1)
+                ok = merit <= (1.0 - 1e-4 * alpha[p_idx]) * merit0[p_idx]
+                if _halving == 12:
+                    ok[:] = True               # take the smallest step rather than stand still
+                take = idx[p_idx[ok]]
+                w[take] = w_try[ok]
+                ev.take(take, _subset_eval(ev_try, ok))
+                pending[p_idx[ok]] = False
+                if not pending.any():
+                    break
+                alpha[pending] *= 0.5
+        err = self._roller_error(ev, w)
+        active = (err > tol) & (ev.q_i + ev.q_o + ev.q_f >= 10.0 * tol)
+        return w, ev, not active.any(), max_iterations
+
+    def _newton(self, loads, free, delta, w, opts: SolverOptions, t0):
+        """Outer Newton on the free ring DOFs with the condensed tangent (spec 7.4)."""
+        g = self.geometry
+        f_ref = max(np.linalg.norm(loads[:3]), np.linalg.norm(loads[3:]) / g.r_c, 1000.0)
+        scale = np.array([f_ref] * 3 + [f_ref * g.r_c] * 2)
+        tol_r = max(1e-8 * f_ref, 1e-5)
+        limits = np.array([0.05, 0.05, 0.05, 5e-4, 5e-4])      # mm, mm, mm, rad, rad
+        n_free = int(free.sum())
+        roller_its = 0
+
+        def ring_state(delta_, w_, err_hint):
+            nonlocal roller_its
+            tol = max(tol_r, 1e-4 * err_hint * f_ref)            # inexact Newton (spec 7.3)
+            u = self._u(delta_)
+            w_, ev_, ok_, its_ = self._equilibrate(u, w_, tol, opts.max_roller_iterations)
+            roller_its += its_
+            r_g = loads + self._ring_force(ev_)
+            err_ = float(np.max(np.abs(r_g[free]) / scale[free])) if n_free else 0.0
+            return w_, ev_, r_g, err_, ok_ and tol <= tol_r
+
+        w, ev, r_g, err, tight = ring_state(delta, w, 1.0)
+        trust = 1.0
+        history = [err]
+        status = 'max_iterations'
+        iteration = 0
+        while True:
+            if err < opts.tolerance:
+                if tight:
+                    status = 'converged'
+                    break
+                w, ev, r_g, err, tight = ring_state(delta, w, 0.0)
+                continue
+            if iteration >= opts.max_iterations:
+                status = 'max_iterations'
+                break
+            if opts.max_time_s is not None and time.perf_counter() - t0 > opts.max_time_s:
+                status = 'time_limit'
+                break
+            iteration += 1
+            try:
+                a_inv_p = np.linalg.solve(ev.a, ev.p)
+                a_inv_r = np.linalg.solve(ev.a, ev.r[:, :, None])[:, :, 0]
+            except np.linalg.LinAlgError:
+                status = 'singular_roller_tangent'
+                break
+            m = ev.p + ev.p @ a_inv_p                           # P (I + A^-1 P)
+            k_c = -self._t_flat.T @ (m @ g.t_matrix).reshape(-1, 5)   # condensed tangent S-14
+            rhs = -r_g + self._t_flat.T @ np.einsum('nij,nj->ni', ev.p, a_inv_r).ravel()
+            step = np.zeros(5)
+            k_ff = k_c[np.ix_(free, free)]
+            try:
+                step[free] = np.linalg.solve(k_ff, rhs[free])
+                if not np.all(np.isfinite(step)):
+                    raise np.linalg.LinAlgError
+            except np.linalg.LinAlgError:
+                # No stiffness yet (nothing in contact): push along the unbalanced load.
+                step[free] = r_g[free] / scale[free]
+            lim = limits * trust
+            ratio = np.max(np.abs(step) / lim)
+            limited = ratio > 1.0
+            if limited:
+                step /= ratio
+            dw = -(a_inv_r + (a_inv_p @ self._u(step)[:, :, None])[:, :, 0])
+            alpha = 1.0
+            accepted = False
+            for _ in range(10):                                  # Armijo on the max-norm
+                trial = ring_state(delta + alpha * step, w + alpha * dw, err)
+                if trial[3] <= (1.0 - 1e-4 * alpha) * err:
+                    accepted = True
+                    break
+                alpha *= 0.5
+            if not accepted:
+                if err < opts.stall_tolerance:
+                    w, ev, r_g, err, tight = ring_state(delta, w, 0.0)
+                    status = 'converged_stalled'
+                    break
+                # Take the smallest step anyway and shrink the trust region.
+                trust = max(trust * 0.25, 0.05)
+            delta = delta + alpha * step
+            w, ev, r_g, err, tight = trial
+            if accepted and alpha == 1.0 and limited:
+                trust = min(trust * 2.0, 32.0)
+            elif alpha < 1.0:
+                trust = max(trust * 0.5, 0.05)
+            history.append(err)
+            # Stall (spec 7.4): < 10 % progress over 5 iterations while below 1e-3.
+            if len(history) > 5 and err < 1e-3 and err > 0.9 * history[-6] \
+                    and err < opts.stall_tolerance:
+                w, ev, r_g, err, tight = ring_state(delta, w, 0.0)
+                if err < opts.stall_tolerance:
+                    status = 'converged_stalled'
+                    break
+        return delta, w, status, iteration, roller_its, err
+
+    # ------------------------------------------------------------------ checks / tests
+    def ring_residual(self, delta_si: Sequence[float], loads_si: Sequence[float] = (0,) * 5,
+                      start: Optional[SolveState] = None):
+        """
+        Ring residual and condensed tangent at a given ring displacement (for checks C6/C7).
+
+        Parameters
+        ----------
+        delta_si : sequence of 5 floats
+            Ring displacement (m, m, m, rad, rad).
+        loads_si : sequence of 5 floats
+            Applied loads (N, N, N, N m, N m).
+        start : SolveState, optional
+            Roller start state.
+
+        Returns
+        -------
+        (residual, tangent)
+            Residual (5,) in (N, N, N, N mm, N mm) and tangent (5, 5) in N/mm, N, N mm units of
+            the core (internal units; the checks compare like with like).
+
+        """
+        delta = np.asarray(delta_si, dtype=float) * DISPLACEMENT_TO_INTERNAL
+        loads = np.asarray(loads_si, dtype=float) * LOAD_TO_INTERNAL
+        n = self.geometry.n_total
+        w0 = start.w.copy() if start is not None else np.zeros((n, 3))
+        w, ev, _, _ = self._equilibrate(self._u(delta), w0, 1e-12, 200)
+        a_inv_p = np.linalg.solve(ev.a, ev.p)
+        m = ev.p + ev.p @ a_inv_p
+        k_c = -self._t_flat.T @ (m @ self.geometry.t_matrix).reshape(-1, 5)
+        return loads + self._ring_force(ev), k_c
+
+
+def _subset_eval(ev: _Eval, mask) -> _Eval:
+    out = _Eval()
+    for name in _Eval._per_roller:
+        setattr(out, name, getattr(ev, name)[mask])
+    return out
