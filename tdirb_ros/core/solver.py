@@ -308,50 +308,67 @@ class BearingModel:
         e2 = np.abs((ev.r + self.geometry.k_reg * w) * sc).max(axis=1)
         return np.minimum(e1, e2)
 
-    def _equilibrate(self, u, w, tol, max_iterations):
+    def _equilibrate(self, u, w, tol, max_iterations, load_floor=0.0):
         """
         Damped Newton on all rollers at once for a fixed ring motion u (spec 7.3).
 
-        Returns (w, ev, converged, iterations); ``ev`` has tangents at the returned w.
+        Each roller has its own step limit, starting at the spec's 0.02 mm / 5e-4 rad and
+        doubling (up to 64x) after every full step that the limit cut, halving after a
+        backtracked one; a roller far from equilibrium (e.g. after a large ring step) then
+        needs a few iterations instead of dozens. Returns (w, ev, converged, iterations);
+        ``ev`` holds tangents at the returned w. Rollers whose total contact load is below
+        ``max(10 tol, load_floor)`` [N] are accepted as they are ("barely touching").
         """
+        floor = max(10.0 * tol, load_floor)
         rs = self._all
         w = w.copy()
         ev = self._evaluate(rs, u - w, w)
         sc = self._roller_scale
+        trust = np.ones(w.shape[0])
+        frozen = np.zeros(w.shape[0], dtype=bool)
         for it in range(max_iterations):
             err = self._roller_error(ev, w)
-            active = (err > tol) & (ev.q_i + ev.q_o + ev.q_f >= 10.0 * tol)
+            active = (err > tol) & (ev.q_i + ev.q_o + ev.q_f >= floor) & ~frozen
             if not active.any():
-                return w, ev, True, it
+                return w, ev, int(frozen.sum()), it
             idx = np.nonzero(active)[0]
             step = -np.linalg.solve(ev.a[idx], ev.r[idx][:, :, None])[:, :, 0]
-            # Step limit (spec 7.3): |dv| <= 0.02 mm, |dphi| <= 5e-4 rad, whole step scaled.
-            limit = np.minimum(0.02 / np.maximum(np.abs(step[:, :2]).max(axis=1), 1e-300),
-                               5e-4 / np.maximum(np.abs(step[:, 2]), 1e-300))
+            limit = trust[idx] * np.minimum(
+                0.02 / np.maximum(np.abs(step[:, :2]).max(axis=1), 1e-300),
+                5e-4 / np.maximum(np.abs(step[:, 2]), 1e-300))
+            limited = limit < 1.0
             step *= np.minimum(limit, 1.0)[:, None]
             merit0 = ((ev.r[idx] * sc) ** 2).sum(axis=1)
             sub_rs = rs.subset(idx)
             alpha = np.ones(idx.size)
             pending = np.ones(idx.size, dtype=bool)
-            for _halving in range(13):         # Armijo, factor 1/2, at most 12 halvings
+            for halving in range(13):          # Armijo, factor 1/2, at most 12 halvings
                 p_idx = np.nonzero(pending)[0]
                 w_try = w[idx[p_idx]] + alpha[p_idx, None] * step[p_idx]
                 rs_try = sub_rs if p_idx.size == idx.size else sub_rs.subset(p_idx)
                 ev_try = self._evaluate(rs_try, u[idx[p_idx]] - w_try, w_try)
                 merit = ((ev_try.r * sc) ** 2).sum(axis=1)
                 ok = merit <= (1.0 - 1e-4 * alpha[p_idx]) * merit0[p_idx]
-                if _halving == 12:
-                    ok[:] = True               # take the smallest step rather than stand still
                 take = idx[p_idx[ok]]
                 w[take] = w_try[ok]
                 ev.take(take, _subset_eval(ev_try, ok))
                 pending[p_idx[ok]] = False
                 if not pending.any():
                     break
+                if halving == 12:
+                    # No descent along the Newton direction: the roller's contact is narrower
+                    # than a slice and it rocks between slices (spec 7.3, 11). Leave it where
+                    # it is for the rest of this roller solve.
+                    frozen[idx[pending]] = True
+                    break
                 alpha[pending] *= 0.5
+            grow = limited & (alpha == 1.0)
+            trust[idx[grow]] = np.minimum(trust[idx[grow]] * 2.0, 64.0)
+            shrink = alpha < 1.0
+            trust[idx[shrink]] = np.maximum(trust[idx[shrink]] * 0.5, 1.0)
         err = self._roller_error(ev, w)
-        active = (err > tol) & (ev.q_i + ev.q_o + ev.q_f >= 10.0 * tol)
-        return w, ev, not active.any(), max_iterations
+        active = (err > tol) & (ev.q_i + ev.q_o + ev.q_f >= floor) & ~frozen
+        return w, ev, -1 if active.any() else int(frozen.sum()), max_iterations
 
     def _newton(self, loads, free, delta, w, opts: SolverOptions, t0):
         """Outer Newton on the free ring DOFs with the condensed tangent (spec 7.4)."""
@@ -359,6 +376,9 @@ class BearingModel:
         f_ref = max(np.linalg.norm(loads[:3]), np.linalg.norm(loads[3:]) / g.r_c, 1000.0)
         scale = np.array([f_ref] * 3 + [f_ref * g.r_c] * 2)
         tol_r = max(1e-8 * f_ref, 1e-5)
+        # Rollers below 10 tol_r = 1e-7 F_ref are accepted as they are (spec 7.3). A larger
+        # floor (tried: 1e-6 F_ref) makes the ring residual noisy above the 1e-7 tolerance.
+        load_floor = 10.0 * tol_r
         limits = np.array([0.05, 0.05, 0.05, 5e-4, 5e-4])      # mm, mm, mm, rad, rad
         n_free = int(free.sum())
         roller_its = 0
@@ -367,11 +387,13 @@ class BearingModel:
             nonlocal roller_its
             tol = max(tol_r, 1e-4 * err_hint * f_ref)            # inexact Newton (spec 7.3)
             u = self._u(delta_)
-            w_, ev_, ok_, its_ = self._equilibrate(u, w_, tol, opts.max_roller_iterations)
+            w_, ev_, unresolved_, its_ = self._equilibrate(u, w_, tol,
+                                                           opts.max_roller_iterations,
+                                                           load_floor)
             roller_its += its_
             r_g = loads + self._ring_force(ev_)
             err_ = float(np.max(np.abs(r_g[free]) / scale[free])) if n_free else 0.0
-            return w_, ev_, r_g, err_, ok_ and tol <= tol_r
+            return w_, ev_, r_g, err_, unresolved_ >= 0 and tol <= tol_r
 
         w, ev, r_g, err, tight = ring_state(delta, w, 1.0)
         trust = 1.0
@@ -383,6 +405,10 @@ class BearingModel:
                 if tight:
                     status = 'converged'
                     break
+                if iteration >= opts.max_iterations:
+                    status = 'rollers_not_converged'
+                    break
+                iteration += 1
                 w, ev, r_g, err, tight = ring_state(delta, w, 0.0)
                 continue
             if iteration >= opts.max_iterations:
@@ -415,7 +441,15 @@ class BearingModel:
             limited = ratio > 1.0
             if limited:
                 step /= ratio
-            dw = -(a_inv_r + (a_inv_p @ self._u(step)[:, :, None])[:, :, 0])
+            du = self._u(step)
+            dw = -(a_inv_r + (a_inv_p @ du[:, :, None])[:, :, 0])
+            # Clip the predictor of each roller to the ring's own motion there: a roller that
+            # is just entering contact has a nearly singular A and would be thrown far off.
+            reach = np.maximum(np.abs(du[:, :2]).max(axis=1), 1e-6)
+            clip = np.minimum(1.0, reach / np.maximum(np.abs(dw[:, :2]).max(axis=1), 1e-300))
+            clip = np.minimum(clip, np.maximum(np.abs(du[:, 2]), reach / (0.5 * g.l_we))
+                              / np.maximum(np.abs(dw[:, 2]), 1e-300))
+            dw *= clip[:, None]
             alpha = 1.0
             accepted = False
             for _ in range(10):                                  # Armijo on the max-norm
@@ -473,7 +507,7 @@ class BearingModel:
         loads = np.asarray(loads_si, dtype=float) * LOAD_TO_INTERNAL
         n = self.geometry.n_total
         w0 = start.w.copy() if start is not None else np.zeros((n, 3))
-        w, ev, _, _ = self._equilibrate(self._u(delta), w0, 1e-12, 200)
+        w, ev, _, _ = self._equilibrate(self._u(delta), w0, 1e-9, 200)
         a_inv_p = np.linalg.solve(ev.a, ev.p)
         m = ev.p + ev.p @ a_inv_p
         k_c = -self._t_flat.T @ (m @ self.geometry.t_matrix).reshape(-1, 5)
