@@ -50,6 +50,11 @@ MAX_ABS_LOAD = 1e9
 MAX_ABS_DISPLACEMENT = (0.01, 0.01, 0.01, 0.1, 0.1)
 
 
+# Armijo halvings of a roller step before the roller is frozen at the slicing limit (spec 7.3).
+# Tried 6: three case (a) sweeps points then failed to converge in 60 iterations.
+MAX_HALVINGS = 12
+
+
 class InputError(ValueError):
     """A load case the model cannot take (non-finite, absurd, or malformed)."""
 
@@ -342,7 +347,7 @@ class BearingModel:
             sub_rs = rs.subset(idx)
             alpha = np.ones(idx.size)
             pending = np.ones(idx.size, dtype=bool)
-            for halving in range(13):          # Armijo, factor 1/2, at most 12 halvings
+            for halving in range(MAX_HALVINGS + 1):   # Armijo, factor 1/2
                 p_idx = np.nonzero(pending)[0]
                 w_try = w[idx[p_idx]] + alpha[p_idx, None] * step[p_idx]
                 rs_try = sub_rs if p_idx.size == idx.size else sub_rs.subset(p_idx)
@@ -355,7 +360,7 @@ class BearingModel:
                 pending[p_idx[ok]] = False
                 if not pending.any():
                     break
-                if halving == 12:
+                if halving == MAX_HALVINGS:
                     # No descent along the Newton direction: the roller's contact is narrower
                     # than a slice and it rocks between slices (spec 7.3, 11). Leave it where
                     # it is for the rest of this roller solve.
