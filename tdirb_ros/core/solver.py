@@ -204,6 +204,13 @@ class BearingModel:
             * DISPLACEMENT_TO_INTERNAL
         delta, w = self._initial_state(loads, free, prescribed, start)
         out = self._newton(loads, free, delta, w, opts, t0)
+        if start is not None and not out[2].startswith('converged') \
+                and out[2] != 'time_limit':
+            # A warm start can stall behind rollers frozen at the slicing limit (they keep
+            # the ring residual above tolerance); one cold restart resolves the cases seen.
+            delta, w = self._initial_state(loads, free, prescribed, None)
+            cold = self._newton(loads, free, delta, w, opts, t0)
+            out = cold[:3] + (out[3] + cold[3], out[4] + cold[4], cold[5])
         delta, w, status, iterations, roller_iterations, residual = out
         ev = self._evaluate(self._all, self._u(delta) - w, w, jacobian=False, slices=True)
         return build_result(self, case, delta, w, ev, status, iterations, roller_iterations,
@@ -337,7 +344,7 @@ class BearingModel:
             if not active.any():
                 return w, ev, int(frozen.sum()), it
             idx = np.nonzero(active)[0]
-            step = -np.linalg.solve(ev.a[idx], ev.r[idx][:, :, None])[:, :, 0]
+            step = -_solve_batched(ev.a[idx], ev.r[idx])
             limit = trust[idx] * np.minimum(
                 0.02 / np.maximum(np.abs(step[:, :2]).max(axis=1), 1e-300),
                 5e-4 / np.maximum(np.abs(step[:, 2]), 1e-300))
@@ -423,12 +430,8 @@ class BearingModel:
                 status = 'time_limit'
                 break
             iteration += 1
-            try:
-                a_inv_p = np.linalg.solve(ev.a, ev.p)
-                a_inv_r = np.linalg.solve(ev.a, ev.r[:, :, None])[:, :, 0]
-            except np.linalg.LinAlgError:
-                status = 'singular_roller_tangent'
-                break
+            a_inv_p = _solve_batched(ev.a, ev.p)
+            a_inv_r = _solve_batched(ev.a, ev.r)
             m = ev.p + ev.p @ a_inv_p                           # P (I + A^-1 P)
             k_c = -self._t_flat.T @ (m @ g.t_matrix).reshape(-1, 5)   # condensed tangent S-14
             rhs = -r_g + self._t_flat.T @ np.einsum('nij,nj->ni', ev.p, a_inv_r).ravel()
@@ -513,10 +516,26 @@ class BearingModel:
         n = self.geometry.n_total
         w0 = start.w.copy() if start is not None else np.zeros((n, 3))
         w, ev, _, _ = self._equilibrate(self._u(delta), w0, 1e-9, 200)
-        a_inv_p = np.linalg.solve(ev.a, ev.p)
+        a_inv_p = _solve_batched(ev.a, ev.p)
         m = ev.p + ev.p @ a_inv_p
         k_c = -self._t_flat.T @ (m @ self.geometry.t_matrix).reshape(-1, 5)
         return loads + self._ring_force(ev), k_c
+
+
+def _solve_batched(a, b):
+    """
+    Solve A x = b for a stack of 3x3 A; b is (n, 3) or (n, 3, k).
+
+    A roller matrix can be numerically singular (a near-rigid rib next to the 1e-3 N/mm
+    regularisation); those rollers fall back to the least-squares solution.
+    """
+    vector = b.ndim == 2
+    rhs = b[:, :, None] if vector else b
+    try:
+        x = np.linalg.solve(a, rhs)
+    except np.linalg.LinAlgError:
+        x = np.stack([np.linalg.lstsq(a_j, b_j, rcond=None)[0] for a_j, b_j in zip(a, rhs)])
+    return x[:, :, 0] if vector else x
 
 
 def _subset_eval(ev: _Eval, mask) -> _Eval:

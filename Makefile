@@ -1,0 +1,42 @@
+# tdirb_ros developer entry points. `make demo` and `make test` do all set-up themselves.
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV ?= .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.tdirb-installed
+
+# Loopback-only DDS for every process started from here (see ../shared/ros-notes.md section 1).
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+export ROS_DOMAIN_ID ?= 42
+unexport ROS_LOCALHOST_ONLY
+
+# Run tests in a private network namespace that has only loopback, where the machine allows
+# it (root or unprivileged user namespaces); otherwise the variables above confine DDS alone.
+NETNS := $(shell if unshare -rn sh -c 'ip link set lo up' 2>/dev/null; then echo 'unshare -rn'; \
+	elif unshare -n sh -c 'ip link set lo up' 2>/dev/null; then echo 'unshare -n'; fi)
+ifneq ($(NETNS),)
+ISOLATE = $(NETNS) sh -c 'ip link set lo up && exec "$$@"' isolate
+endif
+
+.PHONY: venv demo test bench colcon-check clean
+
+venv: $(STAMP)
+
+$(STAMP): requirements.txt requirements-ros.txt requirements-dev.txt setup.py
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --disable-pip-version-check -q -r requirements-ros.txt \
+		-r requirements.txt -r requirements-dev.txt
+	$(PY) -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e .
+	touch $(STAMP)
+
+demo: venv
+	$(PY) -m tdirb_ros.demo
+
+test: venv
+	$(ISOLATE) $(PY) -m pytest -q -p no:cacheprovider
+
+bench: venv
+	$(PY) -m tdirb_ros.bench --output BENCHMARKS.md
+
+clean:
+	rm -rf $(VENV) build install log *.egg-info

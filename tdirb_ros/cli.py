@@ -1,0 +1,348 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Command line: ``tdirb solve`` (one case) and ``tdirb batch`` (a CSV of cases), SI throughout.
+
+Exit codes: 0 every case converged, 1 some case did not converge, 2 bad input (one line on
+stderr naming what and where).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import os
+from pathlib import Path
+import sys
+import tempfile
+from typing import Iterator, Optional, Sequence, TextIO
+
+from .core import (BearingModel, ConfigError, InputError, LoadCase, load_config,
+                   parse_overrides, SolveResult)
+
+EXIT_OK, EXIT_NOT_CONVERGED, EXIT_BAD_INPUT = 0, 1, 2
+CASE_COLUMNS = ('fx', 'fy', 'fz', 'mx', 'my', 'tilt_x', 'tilt_y')
+OPTIONAL_COLUMNS = ('stamp',)
+SUMMARY_COLUMNS = (
+    'case', 'stamp', 'converged', 'status', 'iterations', 'residual',
+    'x', 'y', 'z', 'tilt_x', 'tilt_y', 'fx', 'fy', 'fz', 'mx', 'my',
+    'row1_max_load', 'row1_max_load_azimuth', 'row1_max_flange_load', 'row1_max_pressure',
+    'row1_loaded_rollers', 'row1_non_contact_arc',
+    'row2_max_load', 'row2_max_load_azimuth', 'row2_max_flange_load', 'row2_max_pressure',
+    'row2_loaded_rollers', 'row2_non_contact_arc', 'error')
+
+
+class UsageError(Exception):
+    """Bad input for the CLI: reported as one line, exit code 2."""
+
+
+# --------------------------------------------------------------------------- argument parsing
+def _finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'not a number: {text!r}') from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f'not finite: {text!r}')
+    return value
+
+
+def _add_model_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--config', type=Path, metavar='FILE',
+                   help='bearing YAML (default: the paper\'s Table 1 bearing, '
+                        'config/paper_tdirb.yaml)')
+    p.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
+                   help='override one bearing key, e.g. --set friction_coefficient=0.1 '
+                        '(repeatable; keys and units: see the YAML preset)')
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the ``tdirb`` argument parser."""
+    parser = argparse.ArgumentParser(
+        prog='tdirb',
+        description='Internal loads of a tapered double-inner-row roller bearing (SI units).')
+    sub = parser.add_subparsers(dest='command', required=True)
+
+    solve = sub.add_parser(
+        'solve', help='solve one load case',
+        description='Solve one load case. Forces in N, moments in N m, tilts in rad. A tilt '
+                    'given is prescribed (misalignment) and its moment becomes a reaction '
+                    'output; a tilt not given is free and the moment is applied.')
+    for name, unit in (('fx', 'N'), ('fy', 'N'), ('fz', 'N'), ('mx', 'N m'), ('my', 'N m')):
+        solve.add_argument(f'--{name}', type=_finite_float, default=0.0,
+                           metavar='N' if unit == 'N' else 'NM',
+                           help=f'{name.upper()} on the inner ring [{unit}] (default 0)')
+    solve.add_argument('--tilt-x', type=_finite_float, metavar='RAD',
+                       help='prescribed tilt about x [rad] (Mx becomes a reaction)')
+    solve.add_argument('--tilt-y', type=_finite_float, metavar='RAD',
+                       help='prescribed tilt about y [rad] (My becomes a reaction)')
+    _add_model_options(solve)
+    solve.add_argument('--json', action='store_true', help='print one JSON object (SI)')
+    solve.add_argument('--slices', action='store_true',
+                       help='with --json: include slice loads and pressures')
+
+    batch = sub.add_parser(
+        'batch', help='solve every case of a CSV file',
+        description='Solve each row of CASES.csv (columns fx, fy, fz [N], mx, my [N m], '
+                    'tilt_x, tilt_y [rad], optional stamp; an empty tilt cell = free tilt, a '
+                    'missing column = 0 load / free tilt), each warm-started from the previous '
+                    'case. OUT.csv gets one summary row per case, OUT.jsonl the full --json '
+                    'object per case. Exit 0 if every case converged, 1 if some did not, 2 on '
+                    'bad input.')
+    batch.add_argument('cases', type=Path, metavar='CASES.csv')
+    batch.add_argument('-o', '--output', type=Path, required=True, metavar='OUT.csv|OUT.jsonl')
+    _add_model_options(batch)
+    batch.add_argument('--keep-going', action='store_true',
+                       help='write an error record for a bad row and go on (exit code 2 still '
+                            'reports the bad rows)')
+    return parser
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Run the ``tdirb`` command line; return the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as stop:           # argparse already printed one line of usage error
+        return EXIT_OK if stop.code == 0 else EXIT_BAD_INPUT
+    try:
+        model = _model(args)
+        if args.command == 'solve':
+            return _run_solve(model, args)
+        return _run_batch(model, args)
+    except (UsageError, ConfigError, InputError) as err:
+        print(f'tdirb {args.command}: error: {err}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+def _model(args) -> BearingModel:
+    return BearingModel(load_config(args.config, parse_overrides(args.set)))
+
+
+# --------------------------------------------------------------------------- solve
+def _run_solve(model: BearingModel, args) -> int:
+    case = LoadCase.from_components(args.fx, args.fy, args.fz, args.mx, args.my,
+                                    tilt_x=args.tilt_x, tilt_y=args.tilt_y)
+    result = model.solve(case)
+    if args.json:
+        json.dump(result.to_dict(slices=args.slices), sys.stdout)
+        sys.stdout.write('\n')
+    else:
+        sys.stdout.write(format_table(result))
+    return EXIT_OK if result.converged else EXIT_NOT_CONVERGED
+
+
+def format_table(result: SolveResult) -> str:
+    """Readable text report of one solve (loads in kN, moments in kN m, pressures in MPa)."""
+    lines = []
+    state = 'converged' if result.converged else 'NOT CONVERGED'
+    lines.append(f'{state} ({result.status}) in {result.iterations} iterations, residual '
+                 f'{result.residual:.1e}, {result.solve_time * 1e3:.1f} ms')
+    d = result.displacement
+    lines.append(f'ring displacement: x {d[0] * 1e3:+.4f} mm  y {d[1] * 1e3:+.4f} mm  '
+                 f'z {d[2] * 1e3:+.4f} mm  tilt_x {d[3] * 1e3:+.4f} mrad  '
+                 f'tilt_y {d[4] * 1e3:+.4f} mrad')
+    f = result.load
+    tags = ['(reaction)' if c else '' for c in result.controlled]
+    lines.append(f'load: Fx {f[0] / 1e3:.2f} kN{tags[0]}  Fy {f[1] / 1e3:.2f} kN{tags[1]}  '
+                 f'Fz {f[2] / 1e3:.2f} kN{tags[2]}  Mx {f[3] / 1e3:.2f} kN m{tags[3]}  '
+                 f'My {f[4] / 1e3:.2f} kN m{tags[4]}')
+    for r in result.rows:
+        lines.append(
+            f'row {r.row}: max load {r.max_load / 1e3:.2f} kN at '
+            f'{math.degrees(r.max_load_azimuth):.1f} deg, max flange {r.max_flange_load / 1e3:.3f}'
+            f' kN, max pressure {r.max_pressure / 1e6:.0f} MPa, {r.loaded_rollers} rollers '
+            f'loaded, non-contact arc {math.degrees(r.non_contact_arc):.0f} deg')
+    lines.append('')
+    lines.append('  j  azimuth |  row 1: Q_i     Q_o    Q_f   p_max |  row 2: Q_i     Q_o    Q_f'
+                 '   p_max')
+    lines.append('       [deg] |         [kN]    [kN]   [kN]  [MPa] |         [kN]    [kN]   [kN]'
+                 '  [MPa]')
+    for j, psi in enumerate(result.azimuth):
+        cells = []
+        for i in range(2):
+            cells.append(f'{result.inner[i, j] / 1e3:8.2f} {result.outer[i, j] / 1e3:7.2f} '
+                         f'{result.flange[i, j] / 1e3:6.3f} {result.max_pressure[i, j] / 1e6:6.0f}')
+        lines.append(f'{j:3d} {math.degrees(psi):8.1f} |  {cells[0]} |  {cells[1]}')
+    return '\n'.join(lines) + '\n'
+
+
+# --------------------------------------------------------------------------- batch
+class _Case:
+    __slots__ = ('index', 'line', 'stamp', 'case', 'error')
+
+    def __init__(self, index, line, stamp=None, case=None, error=None):
+        self.index, self.line, self.stamp, self.case, self.error = index, line, stamp, case, error
+
+
+def read_cases(path: Path, keep_going: bool) -> Iterator[_Case]:
+    """
+    Yield the cases of a batch CSV, one per data row, with its file line number.
+
+    Raises :class:`UsageError` (``file:line: ...``) on a bad row unless ``keep_going``, in
+    which case the row is yielded with ``error`` set.
+    """
+    try:
+        handle = open(path, newline='')
+    except OSError as err:
+        raise UsageError(f'cannot read {path}: {err.strerror}') from err
+    with handle:
+        reader = csv.DictReader(handle)
+        if reader.fieldnames is None:
+            raise UsageError(f'{path}: empty file (expected a header with {", ".join(CASE_COLUMNS)})')
+        header = [h.strip() for h in reader.fieldnames]
+        unknown = [h for h in header if h not in CASE_COLUMNS + OPTIONAL_COLUMNS]
+        if unknown:
+            raise UsageError(f'{path}:1: unknown column {unknown[0]!r} (allowed: '
+                             f'{", ".join(CASE_COLUMNS + OPTIONAL_COLUMNS)})')
+        reader.fieldnames = header
+        for index, row in enumerate(reader):
+            line = reader.line_num
+            try:
+                yield _Case(index, line, row.get('stamp'), _parse_row(row))
+            except (ValueError, InputError) as err:
+                message = f'{path}:{line}: {err}'
+                if not keep_going:
+                    raise UsageError(message) from err
+                yield _Case(index, line, row.get('stamp'), error=message)
+
+
+def _parse_row(row) -> LoadCase:
+    values = {}
+    if None in row:
+        raise ValueError('more cells than header columns')
+    for name in CASE_COLUMNS:
+        text = (row.get(name) or '').strip()
+        if text == '':
+            if name.startswith('tilt') or name not in row:
+                values[name] = None if name.startswith('tilt') else 0.0
+                continue
+            raise ValueError(f'empty {name} cell (write 0 for no load)')
+        try:
+            value = float(text)
+        except ValueError:
+            raise ValueError(f'{name} is not a number: {text!r}') from None
+        if not math.isfinite(value):
+            raise ValueError(f'{name} is not finite: {text!r}')
+        values[name] = value
+    return LoadCase.from_components(**values)
+
+
+def summary_row(index: int, stamp, result: Optional[SolveResult], error: str = '') -> dict:
+    """One CSV summary row (SI) for a solved case, or an error record."""
+    row = {k: '' for k in SUMMARY_COLUMNS}
+    row.update(case=index, stamp=stamp or '', error=error)
+    if result is None:
+        row.update(converged=False, status='input_error')
+        return row
+    row.update(converged=result.converged, status=result.status, iterations=result.iterations,
+               residual=f'{result.residual:.3e}')
+    for k, v in zip(('x', 'y', 'z', 'tilt_x', 'tilt_y'), result.displacement):
+        row[k] = repr(float(v))
+    for k, v in zip(('fx', 'fy', 'fz', 'mx', 'my'), result.load):
+        row[k] = repr(float(v))
+    for r in result.rows:
+        p = f'row{r.row}_'
+        row[p + 'max_load'] = repr(r.max_load)
+        row[p + 'max_load_azimuth'] = repr(r.max_load_azimuth)
+        row[p + 'max_flange_load'] = repr(r.max_flange_load)
+        row[p + 'max_pressure'] = repr(r.max_pressure)
+        row[p + 'loaded_rollers'] = r.loaded_rollers
+        row[p + 'non_contact_arc'] = repr(r.non_contact_arc)
+    return row
+
+
+class AtomicWriter:
+    """A text file written beside its target and renamed into place only on success."""
+
+    def __init__(self, target: Path):
+        self.target = Path(target)
+        directory = self.target.parent if str(self.target.parent) else Path('.')
+        if not directory.is_dir():
+            raise UsageError(f'output directory {directory} does not exist')
+        fd, tmp = tempfile.mkstemp(prefix=f'.{self.target.name}.', suffix='.partial',
+                                   dir=directory)
+        self.tmp = Path(tmp)
+        self.handle: TextIO = os.fdopen(fd, 'w', newline='')
+
+    def commit(self) -> None:
+        self.handle.flush()
+        os.fsync(self.handle.fileno())
+        self.handle.close()
+        os.replace(self.tmp, self.target)
+
+    def abort(self) -> None:
+        self.handle.close()
+        self.tmp.unlink(missing_ok=True)
+
+
+def _progress(done: int, stream=sys.stderr) -> None:
+    stream.write(f'\rtdirb batch: {done} cases solved')
+    stream.flush()
+
+
+def _run_batch(model: BearingModel, args) -> int:
+    suffix = args.output.suffix.lower()
+    if suffix not in ('.csv', '.jsonl'):
+        raise UsageError(f'output must end in .csv or .jsonl, not {args.output.name!r}')
+    writer = AtomicWriter(args.output)
+    show_progress = sys.stderr.isatty()
+    n_bad_input = n_not_converged = n_cases = 0
+    try:
+        out = writer.handle
+        csv_out = csv.DictWriter(out, SUMMARY_COLUMNS) if suffix == '.csv' else None
+        if csv_out:
+            csv_out.writeheader()
+        state = None
+        for item in read_cases(args.cases, args.keep_going):
+            n_cases += 1
+            result = None
+            if item.error is None:
+                result = model.solve(item.case, start=state)
+                # Warm-start the next case only from an equilibrium (a failure resets it).
+                state = result.state if result.converged else None
+                n_not_converged += not result.converged
+            else:
+                n_bad_input += 1
+                state = None
+            if csv_out:
+                csv_out.writerow(summary_row(item.index, item.stamp, result, item.error or ''))
+            else:
+                record = {'case': item.index, 'line': item.line, 'stamp': item.stamp}
+                if result is None:
+                    record.update(converged=False, status='input_error', error=item.error)
+                else:
+                    record.update(result.to_dict())
+                out.write(json.dumps(record) + '\n')
+            if show_progress:
+                _progress(n_cases)
+        if show_progress:
+            sys.stderr.write('\n')
+    except BaseException:
+        writer.abort()
+        raise
+    writer.commit()
+    print(f'tdirb batch: {n_cases} cases, {n_cases - n_bad_input - n_not_converged} converged, '
+          f'{n_not_converged} not converged, {n_bad_input} bad input -> {args.output}',
+          file=sys.stderr)
+    if n_bad_input:
+        return EXIT_BAD_INPUT
+    return EXIT_NOT_CONVERGED if n_not_converged else EXIT_OK
+
+
+if __name__ == '__main__':  # pragma: no cover
+    sys.exit(main())

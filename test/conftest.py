@@ -1,0 +1,61 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Shared fixtures; DDS is confined to loopback before anything can import rclpy."""
+
+import os
+
+# Guard rails (ros-notes.md 1.3): set before any rclpy import, so no test can multicast.
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+os.environ.setdefault('ROS_DOMAIN_ID', '42')
+
+import pytest  # noqa: E402
+
+from tdirb_ros.core import BearingConfig, BearingModel, LoadCase  # noqa: E402
+
+FX = 1090e3          # paper's radial load, N
+FZ_B = 550e3         # paper case (b) axial load, N
+
+
+@pytest.fixture(scope='session')
+def paper_model():
+    """The paper's bearing with the spec section 10 defaults."""
+    return BearingModel(BearingConfig())
+
+
+def case_a(fz):
+    """Paper case (a): Fx = 1090 kN, axial fz [N], tilts prescribed to 0."""
+    return LoadCase.from_components(fx=FX, fz=fz, tilt_x=0.0, tilt_y=0.0)
+
+
+def case_b(gamma_y):
+    """Paper case (b): Fx = 1090 kN, Fz = 550 kN, tilt_y prescribed [rad]."""
+    return LoadCase.from_components(fx=FX, fz=FZ_B, tilt_x=0.0, tilt_y=gamma_y)
+
+
+@pytest.fixture(scope='session')
+def case_a_results(paper_model):
+    """Case (a) at 350 and 650 kN (cold solves)."""
+    return {fz: paper_model.solve(case_a(fz)) for fz in (350e3, 650e3)}
+
+
+@pytest.fixture(scope='session')
+def case_b_results(paper_model):
+    """Case (b) at 1..4 mrad, warm-started in order."""
+    out, state = {}, None
+    for mrad in (1, 2, 3, 4):
+        result = paper_model.solve(case_b(mrad * 1e-3), start=state)
+        state = result.state
+        out[mrad] = result
+    return out
