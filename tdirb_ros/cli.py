@@ -31,8 +31,8 @@ import sys
 import tempfile
 from typing import Iterator, Optional, Sequence, TextIO
 
-from .core import (BearingModel, ConfigError, InputError, LoadCase, load_config,
-                   parse_overrides, SolveResult)
+from .core import (BearingModel, ConfigError, InputError, load_config, LoadCase,
+                   parse_overrides, SolveResult, SolverOptions)
 
 EXIT_OK, EXIT_NOT_CONVERGED, EXIT_BAD_INPUT = 0, 1, 2
 CASE_COLUMNS = ('fx', 'fy', 'fz', 'mx', 'my', 'tilt_x', 'tilt_y')
@@ -63,16 +63,26 @@ def _finite_float(text: str) -> float:
 
 def _add_model_options(p: argparse.ArgumentParser) -> None:
     p.add_argument('--config', type=Path, metavar='FILE',
-                   help='bearing YAML (default: the paper\'s Table 1 bearing, '
-                        'config/paper_tdirb.yaml)')
+                   help="bearing YAML (default: the paper's Table 1 bearing, "
+                        'tdirb_ros/data/paper_tdirb.yaml)')
     p.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
                    help='override one bearing key, e.g. --set friction_coefficient=0.1 '
                         '(repeatable; keys and units: see the YAML preset)')
+    p.add_argument('--max-iterations', type=int, default=SolverOptions().max_iterations,
+                   metavar='N', help='outer Newton iterations per case (default %(default)s); '
+                                     'a case that needs more is reported as not converged')
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (``--help`` shows the usage)."""
+
+    def error(self, message):
+        self.exit(EXIT_BAD_INPUT, f'{self.prog}: error: {message}\n')
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Return the ``tdirb`` argument parser."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog='tdirb',
         description='Internal loads of a tapered double-inner-row roller bearing (SI units).')
     sub = parser.add_subparsers(dest='command', required=True)
@@ -137,7 +147,7 @@ def _model(args) -> BearingModel:
 def _run_solve(model: BearingModel, args) -> int:
     case = LoadCase.from_components(args.fx, args.fy, args.fz, args.mx, args.my,
                                     tilt_x=args.tilt_x, tilt_y=args.tilt_y)
-    result = model.solve(case)
+    result = model.solve(case, options=SolverOptions(max_iterations=args.max_iterations))
     if args.json:
         json.dump(result.to_dict(slices=args.slices), sys.stdout)
         sys.stdout.write('\n')
@@ -176,7 +186,8 @@ def format_table(result: SolveResult) -> str:
         cells = []
         for i in range(2):
             cells.append(f'{result.inner[i, j] / 1e3:8.2f} {result.outer[i, j] / 1e3:7.2f} '
-                         f'{result.flange[i, j] / 1e3:6.3f} {result.max_pressure[i, j] / 1e6:6.0f}')
+                         f'{result.flange[i, j] / 1e3:6.3f} '
+                         f'{result.max_pressure[i, j] / 1e6:6.0f}')
         lines.append(f'{j:3d} {math.degrees(psi):8.1f} |  {cells[0]} |  {cells[1]}')
     return '\n'.join(lines) + '\n'
 
@@ -203,7 +214,8 @@ def read_cases(path: Path, keep_going: bool) -> Iterator[_Case]:
     with handle:
         reader = csv.DictReader(handle)
         if reader.fieldnames is None:
-            raise UsageError(f'{path}: empty file (expected a header with {", ".join(CASE_COLUMNS)})')
+            raise UsageError(f'{path}: empty file (expected a header with '
+                             f'{", ".join(CASE_COLUMNS)})')
         header = [h.strip() for h in reader.fieldnames]
         unknown = [h for h in header if h not in CASE_COLUMNS + OPTIONAL_COLUMNS]
         if unknown:
@@ -244,7 +256,7 @@ def _parse_row(row) -> LoadCase:
 
 def summary_row(index: int, stamp, result: Optional[SolveResult], error: str = '') -> dict:
     """One CSV summary row (SI) for a solved case, or an error record."""
-    row = {k: '' for k in SUMMARY_COLUMNS}
+    row = dict.fromkeys(SUMMARY_COLUMNS, '')
     row.update(case=index, stamp=stamp or '', error=error)
     if result is None:
         row.update(converged=False, status='input_error')
@@ -308,11 +320,12 @@ def _run_batch(model: BearingModel, args) -> int:
         if csv_out:
             csv_out.writeheader()
         state = None
+        options = SolverOptions(max_iterations=args.max_iterations)
         for item in read_cases(args.cases, args.keep_going):
             n_cases += 1
             result = None
             if item.error is None:
-                result = model.solve(item.case, start=state)
+                result = model.solve(item.case, start=state, options=options)
                 # Warm-start the next case only from an equilibrium (a failure resets it).
                 state = result.state if result.converged else None
                 n_not_converged += not result.converged

@@ -30,7 +30,7 @@ FZ_B = 550e3         # paper case (b) axial load, N
 
 @pytest.fixture(scope='session')
 def paper_model():
-    """The paper's bearing with the spec section 10 defaults."""
+    """Return the paper's bearing with the spec section 10 defaults."""
     return BearingModel(BearingConfig())
 
 

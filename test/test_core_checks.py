@@ -20,10 +20,10 @@ Each tolerance is the spec's "tolerance for another implementation" unless state
 
 import math
 
+from conftest import case_a, case_b
 import numpy as np
 import pytest
 
-from conftest import case_a, case_b
 from tdirb_ros.core import BearingConfig, BearingModel, LoadCase
 from tdirb_ros.core.results import hertz_pressure
 

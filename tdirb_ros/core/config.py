@@ -59,6 +59,8 @@ from typing import Any, Dict, Mapping, Optional, Sequence
 import yaml
 
 ARRANGEMENTS = ('X', 'O')
+# The shipped preset: the paper's Table 1 bearing with the spec section 10 defaults.
+PRESET_PATH = Path(__file__).resolve().parent.parent / 'data' / 'paper_tdirb.yaml'
 CROWN_PROFILES = ('iso_log', 'lundberg', 'johns_gohar', 'flat')
 STIFFNESS_LAWS = ('palmgren', 'iso')
 
@@ -76,10 +78,6 @@ def _num(default: Any, unit: str, lo: float, hi: float, source: str, *,
 
 def _choice(default: str, choices: Sequence[str], source: str) -> Any:
     return field(default=default, metadata={'choices': tuple(choices), 'source': source})
-
-
-def _flag(default: bool, source: str) -> Any:
-    return field(default=default, metadata={'flag': True, 'source': source})
 
 
 @dataclass(frozen=True)
@@ -205,10 +203,6 @@ def _check_field(f: dataclasses.Field, value: Any) -> None:
         if value not in meta['choices']:
             raise ConfigError(f'{name} = {value!r} is not one of {", ".join(meta["choices"])}')
         return
-    if meta.get('flag'):
-        if not isinstance(value, bool):
-            raise ConfigError(f'{name} must be true or false, not {value!r}')
-        return
     if value is None and meta.get('optional'):
         return
     if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -230,10 +224,11 @@ def _check_geometry(c: BearingConfig) -> None:
     # Datasheet angles are rounded to 0.01 deg, so allow that much (spec 3.2: (a_o - a_i)/2 = eps).
     if abs((c.outer_raceway_angle_deg - c.inner_raceway_angle_deg) / 2
            - c.roller_half_angle_deg) > 0.01:
+        half = (c.outer_raceway_angle_deg - c.inner_raceway_angle_deg) / 2
         raise ConfigError(
             'roller_half_angle_deg must equal (outer_raceway_angle_deg - '
-            f'inner_raceway_angle_deg)/2 = {(c.outer_raceway_angle_deg - c.inner_raceway_angle_deg) / 2:g}'
-            f' within 0.01 deg, not {c.roller_half_angle_deg:g}')
+            f'inner_raceway_angle_deg)/2 = {half:g} within 0.01 deg, not '
+            f'{c.roller_half_angle_deg:g}')
     if c.roller_large_diameter_m <= c.roller_small_diameter_m:
         raise ConfigError('roller_large_diameter_m must exceed roller_small_diameter_m '
                           f'({c.roller_large_diameter_m:g} <= {c.roller_small_diameter_m:g})')
@@ -301,7 +296,8 @@ def load_config(path: Optional[Path] = None,
         if data is None:
             data = {}
         if not isinstance(data, dict):
-            raise ConfigError(f'{path}: expected a mapping of key: value, got {type(data).__name__}')
+            raise ConfigError(f'{path}: expected a mapping of key: value, '
+                              f'got {type(data).__name__}')
         try:
             base = base.with_overrides(data)
         except ConfigError as err:

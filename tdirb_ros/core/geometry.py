@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .config import BearingConfig
-from .units import M_TO_MM, PA_TO_MPA, N_PER_M15_TO_N_PER_MM15
+from .units import M_TO_MM, N_PER_M15_TO_N_PER_MM15, PA_TO_MPA
 
 # Palmgren/Harris line-contact constant for one contact, delta = 3.84e-5 Q^0.9 / l^0.8 (mm, N):
 # K1 = (3.84e-5)^(-10/9) N/mm^(10/9)  (spec 4.1).
@@ -99,7 +99,7 @@ class Geometry:
 
     @property
     def n_total(self) -> int:
-        """Number of rollers in both rows, 2 Z."""
+        """Return the number of rollers in both rows, 2 Z."""
         return 2 * self.n_rollers
 
 
@@ -195,10 +195,9 @@ def build_geometry(cfg: BearingConfig) -> Geometry:
     r_eq_i = np.empty((2, ns))
     r_eq_o = np.empty((2, ns))
     for row, s in enumerate(signs):
-        ni, ti = np.array([math.cos(a_i), s * math.sin(a_i)]), np.array([math.sin(a_i), -s * math.cos(a_i)])
-        no, to = np.array([math.cos(a_o), s * math.sin(a_o)]), np.array([math.sin(a_o), -s * math.cos(a_o)])
-        r_pi = r_c + (-h_d * ni[0] + s_k * ti[0])
-        r_po = r_c + (h_d * no[0] + s_k * to[0])
+        # radial coordinate of the contact points P_ik, P_ok (S-4): r_C + (P - C)_r
+        r_pi = r_c - h_d * math.cos(a_i) + s_k * math.sin(a_i)
+        r_po = r_c + h_d * math.cos(a_o) + s_k * math.sin(a_o)
         r_eq_i[row] = 1.0 / (1.0 / r_roller + math.cos(a_i) / r_pi)
         r_eq_o[row] = 1.0 / (1.0 / r_roller - math.cos(a_o) / r_po)
 

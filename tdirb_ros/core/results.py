@@ -212,7 +212,7 @@ def build_result(model: 'BearingModel', case: 'LoadCase', delta, w, ev, status, 
     flange = ev.q_f.reshape(shape)
     free = case.free
     ring_load = -model._ring_force(ev)            # external load the ring is in balance with
-    load = np.where(free, np.array(case.loads) * (1.0 / LOAD_TO_SI), ring_load) * LOAD_TO_SI
+    load = np.where(free, np.array(case.loads), ring_load * LOAD_TO_SI)
     # Outer-ring check (spec 6.3): sum T^T (G_o - mu Q_o f_o).
     g_o = np.empty_like(w)
     g_o[:, :2] = g.n_o * ev.q_o[:, None]

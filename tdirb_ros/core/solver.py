@@ -354,7 +354,8 @@ class BearingModel:
             sub_rs = rs.subset(idx)
             alpha = np.ones(idx.size)
             pending = np.ones(idx.size, dtype=bool)
-            for halving in range(MAX_HALVINGS + 1):   # Armijo, factor 1/2
+            steepest = False
+            for halving in range(2 * MAX_HALVINGS + 2):   # Armijo, factor 1/2
                 p_idx = np.nonzero(pending)[0]
                 w_try = w[idx[p_idx]] + alpha[p_idx, None] * step[p_idx]
                 rs_try = sub_rs if p_idx.size == idx.size else sub_rs.subset(p_idx)
@@ -367,10 +368,22 @@ class BearingModel:
                 pending[p_idx[ok]] = False
                 if not pending.any():
                     break
-                if halving == MAX_HALVINGS:
-                    # No descent along the Newton direction: the roller's contact is narrower
-                    # than a slice and it rocks between slices (spec 7.3, 11). Leave it where
-                    # it is for the rest of this roller solve.
+                if halving == MAX_HALVINGS and not steepest:
+                    # No descent along the Newton direction (the Jacobian jumps where a slice
+                    # enters contact): try the steepest descent of the merit, -A^T S^2 R,
+                    # scaled to the step limit.
+                    steepest = True
+                    stuck = idx[pending]
+                    grad = -np.einsum('nji,nj->ni', ev.a[stuck], ev.r[stuck] * sc ** 2)
+                    size = np.maximum(np.abs(grad[:, :2]).max(axis=1) / 0.02,
+                                      np.abs(grad[:, 2]) / 5e-4)
+                    step[pending] = grad / np.maximum(size, 1e-300)[:, None]
+                    alpha[pending] = 1.0
+                    continue
+                if halving == 2 * MAX_HALVINGS + 1:
+                    # No descent either way: the roller's contact is narrower than a slice and
+                    # it rocks between slices (spec 7.3, 11). Leave it where it is for the rest
+                    # of this roller solve.
                     frozen[idx[pending]] = True
                     break
                 alpha[pending] *= 0.5

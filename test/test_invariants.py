@@ -1,0 +1,105 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Invariants of every solve on seeded random load cases (spec 6.3, 8)."""
+
+import numpy as np
+import pytest
+
+from tdirb_ros.core import LoadCase
+
+RNG_SEED = 20261214
+
+
+def _random_cases(n=10):
+    rng = np.random.default_rng(RNG_SEED)
+    cases = []
+    for k in range(n):
+        fx = rng.uniform(200e3, 1500e3)
+        fy = rng.uniform(-300e3, 300e3)
+        fz = rng.uniform(150e3, 700e3) * rng.choice([-1.0, 1.0])
+        if k % 2 == 0:      # prescribed misalignment, as from a misalignment sensor
+            tilts = {'tilt_x': rng.uniform(-2e-3, 2e-3), 'tilt_y': rng.uniform(-2e-3, 2e-3)}
+            cases.append(LoadCase.from_components(fx=fx, fy=fy, fz=fz, **tilts))
+        else:               # free tilt, moderate applied moments
+            cases.append(LoadCase.from_components(fx=fx, fy=fy, fz=fz,
+                                                  mx=rng.uniform(-50e3, 50e3),
+                                                  my=rng.uniform(-50e3, 50e3)))
+    return cases
+
+
+@pytest.mark.parametrize('case', _random_cases(), ids=lambda c: f'{c.loads[0]:.0f}')
+def test_equilibrium_invariants(paper_model, case):
+    r = paper_model.solve(case)
+    assert r.converged, r.status
+    for name in ('inner', 'outer', 'flange', 'slice_inner', 'slice_outer', 'max_pressure'):
+        assert np.all(getattr(r, name) >= 0.0), name            # no tensile contact
+        assert np.all(np.isfinite(getattr(r, name))), name
+    free = ~r.controlled
+    np.testing.assert_array_equal(r.load[free], np.array(case.loads)[free])
+    f_ref = max(np.linalg.norm(case.loads[:3]), 1e3)
+    scale = np.array([1, 1, 1, 1e3 / paper_model.geometry.r_c, 1e3 / paper_model.geometry.r_c])
+    # Outer-ring reaction = load vector (spec 6.3 / C5: 1e-5 of F_ref).
+    np.testing.assert_allclose(r.outer_ring_reaction * scale, r.load * scale, atol=1e-5 * f_ref)
+    # Prescribed DOFs are held exactly.
+    for d, p in zip(r.displacement, case.prescribed):
+        if p is not None:
+            assert d == p
+    # Summaries agree with the arrays.
+    for row in r.rows:
+        i = row.row - 1
+        assert row.max_load == max(r.inner[i].max(), r.outer[i].max())
+        assert row.loaded_rollers + len(row.non_contact_rollers) == r.inner.shape[1]
+
+
+def test_warm_start_gives_the_same_answer(paper_model):
+    cases = _random_cases(4)
+    state = None
+    for case in cases:
+        warm = paper_model.solve(case, start=state)
+        cold = paper_model.solve(case)
+        state = warm.state
+        assert warm.converged and cold.converged
+        # Both meet the 1e-7 ring tolerance; loads agree to 1e-5 of the peak.
+        np.testing.assert_allclose(warm.outer, cold.outer, atol=1e-5 * cold.outer.max())
+
+
+def test_more_radial_load_raises_the_peak(paper_model):
+    peaks = [paper_model.solve(LoadCase.from_components(fx=fx, fz=400e3, tilt_x=0.0,
+                                                        tilt_y=0.0)).outer.max()
+             for fx in (600e3, 900e3, 1200e3)]
+    assert peaks[0] < peaks[1] < peaks[2]
+
+
+def test_zero_load_is_the_unloaded_bearing(paper_model):
+    r = paper_model.solve(LoadCase())
+    assert r.converged and r.iterations <= 1      # one tightening pass at most
+    assert np.all(r.outer == 0.0) and np.all(r.displacement == 0.0)
+
+
+def test_iteration_cap_is_a_result_not_an_exception(paper_model):
+    from tdirb_ros.core import SolverOptions
+    r = paper_model.solve(LoadCase.from_components(fx=1090e3, fz=550e3, tilt_x=0.0,
+                                                   tilt_y=3e-3),
+                          options=SolverOptions(max_iterations=1))
+    assert not r.converged and r.status == 'max_iterations' and r.iterations >= 1
+
+
+@pytest.mark.parametrize('bad', [{'fx': float('nan')}, {'fz': float('inf')}, {'fx': 1e12},
+                                 {'tilt_y': 0.5}, {'fx': '10'}])
+def test_bad_load_cases_are_refused(bad):
+    from tdirb_ros.core import InputError
+    with pytest.raises(InputError) as info:
+        LoadCase.from_components(**bad)
+    assert list(bad)[0] in str(info.value)
