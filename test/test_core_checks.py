@@ -86,7 +86,8 @@ def test_c2_pure_radial_cosine_law(mu):
     fx = 1000e3
     r = model.solve(LoadCase.from_components(fx=fx, tilt_x=0.0, tilt_y=0.0))
     assert r.converged
-    np.testing.assert_allclose(r.outer[0], r.outer[1], rtol=1e-4)        # rows share equally
+    # rows share equally (spec C2: 1e-4 of the peak)
+    np.testing.assert_allclose(r.outer[0], r.outer[1], rtol=0, atol=1e-4 * r.outer.max())
     cos_psi = np.clip(np.cos(r.azimuth), 0.0, None)
     q_max = fx / (2 * (math.cos(g.alpha_o) - mu * math.sin(g.alpha_o))
                   * np.sum(cos_psi ** (19 / 9)))
