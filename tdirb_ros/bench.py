@@ -1,0 +1,149 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+``make bench``: solver timings on this machine, written to BENCHMARKS.md.
+
+Warm-started sweeps of the paper's case (a) (22 points, Fz 350 -> 650 kN) and case (b)
+(16 points, tilt_y 1 -> 4 mrad), repeated; cold solves of the same points; a profile of where
+the time goes. Medians and p95 per solve, with the machine and the command.
+"""
+
+import argparse
+import cProfile
+import io
+import os
+from pathlib import Path
+import platform
+import pstats
+import sys
+import time
+
+import numpy as np
+
+from .core import BearingModel, LoadCase
+
+REPEATS = 5
+
+
+def _sweeps():
+    a = [LoadCase.from_components(fx=1090e3, fz=fz, tilt_x=0.0, tilt_y=0.0)
+         for fz in np.linspace(350e3, 650e3, 22)]
+    b = [LoadCase.from_components(fx=1090e3, fz=550e3, tilt_x=0.0, tilt_y=g)
+         for g in np.linspace(1e-3, 4e-3, 16)]
+    return {'case (a)': a, 'case (b)': b}
+
+
+def _time(model, cases, warm):
+    times, iters, failed = [], [], 0
+    for _ in range(REPEATS):
+        state = None
+        for case in cases:
+            t0 = time.perf_counter()
+            result = model.solve(case, start=state if warm else None)
+            times.append(time.perf_counter() - t0)
+            iters.append(result.iterations)
+            failed += not result.converged
+            state = result.state if result.converged else None
+    t = np.array(times) * 1e3
+    return np.median(t), np.percentile(t, 95), t.max(), np.median(iters), failed, len(times)
+
+
+def _cpu_model():
+    try:
+        for line in Path('/proc/cpuinfo').read_text().splitlines():
+            if line.startswith('model name'):
+                return line.split(':', 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or 'unknown'
+
+
+def _profile(model, cases):
+    prof = cProfile.Profile()
+    prof.enable()
+    state = None
+    for case in cases:
+        state = model.solve(case, start=state).state
+    prof.disable()
+    out = io.StringIO()
+    stats = pstats.Stats(prof, stream=out)
+    total = sum(v[2] for v in stats.stats.values())
+    rows = sorted(stats.stats.items(), key=lambda kv: -kv[1][2])[:6]
+    lines = []
+    for (file, line, name), (_, ncalls, tottime, _, _) in rows:
+        lines.append(f'| `{Path(file).name}:{name}` | {ncalls} | {100 * tottime / total:.0f} % |')
+    return lines
+
+
+def main(argv=None) -> int:
+    """Run the benchmarks and write the report."""
+    parser = argparse.ArgumentParser(prog='python -m tdirb_ros.bench', description=__doc__)
+    parser.add_argument('--output', type=Path, default=Path('BENCHMARKS.md'))
+    args = parser.parse_args(argv)
+    model = BearingModel()
+    model.solve(_sweeps()['case (a)'][0])      # warm up imports and caches
+    lines = [
+        '# Benchmarks',
+        '',
+        'Written by `make bench` (`python -m tdirb_ros.bench --output BENCHMARKS.md`); every '
+        'figure below was measured by that command on the machine named here. Times are per '
+        'solve, wall clock, one process.',
+        '',
+        f'- machine: {_cpu_model()}, {os.cpu_count()} cores, {platform.system()} '
+        f'{platform.release()}',
+        f'- Python {platform.python_version()}, numpy {np.__version__}',
+        f'- date: {time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}',
+        f'- repeats: {REPEATS} passes over each sweep',
+        '',
+        '## Solver (paper bearing, Z = 40 x 2 rows, 30 slices)',
+        '',
+        '| sweep | start | median ms | p95 ms | max ms | median outer iterations | '
+        'not converged | solves |',
+        '|---|---|---|---|---|---|---|---|',
+    ]
+    for name, cases in _sweeps().items():
+        for warm in (True, False):
+            med, p95, worst, its, failed, n = _time(model, cases, warm)
+            lines.append(f'| {name} | {"warm" if warm else "cold"} | {med:.2f} | {p95:.2f} | '
+                         f'{worst:.1f} | {its:.0f} | {failed} | {n} |')
+            print(lines[-1], file=sys.stderr)
+    lines += [
+        '',
+        'Targets (issue 2): warm median <= 1 ms (case a), <= 3 ms (case b); cold <= 20 ms.',
+        '',
+        '## Where the time goes (warm case (b) sweep, cProfile, share of total own time)',
+        '',
+        '| function | calls | own time |',
+        '|---|---|---|',
+    ]
+    lines += _profile(model, _sweeps()['case (b)'])
+    lines += [
+        '',
+        '`_evaluate` is one vectorised evaluation of the contact state of a set of rollers '
+        '(approaches, power laws, residuals, 3x3 tangents); `_equilibrate` is the roller '
+        'Newton around it (line search bookkeeping). Most evaluations are line-search trials '
+        'on a few rollers at the edge of the load zone, not full-bearing evaluations.',
+        '',
+    ]
+    text = '\n'.join(lines)
+    tmp = args.output.with_name(f'.{args.output.name}.partial')
+    tmp.write_text(text)
+    os.replace(tmp, args.output)
+    print(f'wrote {args.output}', file=sys.stderr)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
