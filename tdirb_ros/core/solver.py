@@ -50,6 +50,13 @@ MAX_ABS_LOAD = 1e9
 MAX_ABS_DISPLACEMENT = (0.01, 0.01, 0.01, 0.1, 0.1)
 
 
+# Fast path (simultaneous Newton) iterations before falling back to the nested solver, and
+# its ring step limits (mm, mm, mm, rad, rad: 8x the nested solver's initial trust region).
+FAST_ITERATIONS_WARM = 12
+FAST_ITERATIONS_COLD = 0
+FAST_LIMITS = 8.0 * np.array([0.05, 0.05, 0.05, 5e-4, 5e-4])
+# Smallest per-roller step allowed in the fast path, mm (the spec's inner step limit).
+FAST_ROLLER_REACH = 0.02
 # Armijo halvings of a roller step before the roller is frozen at the slicing limit (spec 7.3).
 # Tried 6: three case (a) sweeps points then failed to converge in 60 iterations.
 MAX_HALVINGS = 12
@@ -131,21 +138,36 @@ class _Eval:
 
 
 class _RollerSet:
-    """Per-roller constants of a subset of rollers (full set when ``idx`` is None)."""
+    """
+    Per-roller constants of a set of rollers, the two raceway contacts stacked.
 
-    __slots__ = ('n_i', 'n_o', 'aa_i', 'aa_o', 'b_f', 'bb_f', 'f_i', 'f_o', 'sign')
+    Contact axis c: 0 = inner raceway, 1 = outer raceway. With a = (n_r, n_z, 0), e3 = (0, 0, 1)
+    and the lever l_k = -s s_k (S-11), a slice vector is b_k = a + l_k e3, so every sum over
+    slices reduces to the moments (sum x, sum x s_k, sum x s_k^2) of the slice array:
+    generalised force Q a + (sum q l_k) e3 and tangent (S0, S1, S2) @ ``tangent_basis``
+    = S0 a a^T + S1 (a e3^T + e3 a^T) + S2 e3 e3^T (S-12, S-14).
+    """
 
-    def __init__(self, geo: Geometry, idx=None):
-        sel = slice(None) if idx is None else idx
-        self.n_i = geo.n_i[sel]
-        self.n_o = geo.n_o[sel]
-        self.b_f = geo.b_f[sel]
-        self.f_i = geo.f_i[sel]
-        self.f_o = geo.f_o[sel]
-        self.sign = geo.sign[sel]
-        self.aa_i = self.n_i[:, :, None] * self.n_i[:, None, :]
-        self.aa_o = self.n_o[:, :, None] * self.n_o[:, None, :]
-        self.bb_f = self.b_f[:, :, None] * self.b_f[:, None, :]
+    __slots__ = ('normal', 'lever', 'tangent_basis', 'b_f', 'bb_f', 'f_i', 'f_o')
+
+    def __init__(self, geo: Geometry):
+        n = geo.n_total
+        a = np.zeros((n, 2, 3))
+        a[:, 0, :2] = geo.n_i
+        a[:, 1, :2] = geo.n_o
+        e3 = np.zeros((n, 2, 3))
+        e3[:, :, 2] = -geo.sign[:, None]            # lever sign folded in
+        self.normal = a
+        self.lever = -geo.sign
+        aa = a[..., :, None] * a[..., None, :]
+        ae = a[..., :, None] * e3[..., None, :] + e3[..., :, None] * a[..., None, :]
+        ee = np.zeros((n, 2, 3, 3))
+        ee[..., 2, 2] = 1.0
+        self.tangent_basis = np.stack([aa, ae, ee], axis=2).reshape(n, 2, 3, 9)
+        self.b_f = geo.b_f
+        self.bb_f = geo.b_f[:, :, None] * geo.b_f[:, None, :]
+        self.f_i = geo.f_i
+        self.f_o = geo.f_o
 
     def subset(self, idx) -> '_RollerSet':
         new = object.__new__(_RollerSet)
@@ -171,8 +193,11 @@ class BearingModel:
         g = self.geometry
         self._all = _RollerSet(g)
         self._t_flat = g.t_matrix.reshape(-1, 5)          # (3n, 5) for u = T delta, T^T g
-        self._s_k2 = g.s_k ** 2
         self._cdl = g.c_slice * g.dl
+        self._dcdl = 10.0 / 9.0 * self._cdl                 # slice tangent factor (S-14)
+        self._moments = np.column_stack([np.ones_like(g.s_k), g.s_k, g.s_k ** 2])  # (n_s, 3)
+        self._crown_gap = g.h_k + g.clearance
+        self._slice_rows = np.vstack([np.ones_like(g.s_k), g.s_k])     # (2, n_s)
         self._roller_scale = np.array([1.0, 1.0, 2.0 / g.l_we])   # spec 7.3 scaled norm
 
     # ------------------------------------------------------------------ public API (SI)
@@ -203,14 +228,19 @@ class BearingModel:
         prescribed = np.array([0.0 if p is None else p for p in case.prescribed]) \
             * DISPLACEMENT_TO_INTERNAL
         delta, w = self._initial_state(loads, free, prescribed, start)
-        out = self._newton(loads, free, delta, w, opts, t0)
-        if start is not None and not out[2].startswith('converged') \
-                and out[2] != 'time_limit':
-            # A warm start can stall behind rollers frozen at the slicing limit (they keep
-            # the ring residual above tolerance); one cold restart resolves the cases seen.
-            delta, w = self._initial_state(loads, free, prescribed, None)
-            cold = self._newton(loads, free, delta, w, opts, t0)
-            out = cold[:3] + (out[3] + cold[3], out[4] + cold[4], cold[5])
+        fast = FAST_ITERATIONS_WARM if start is not None else FAST_ITERATIONS_COLD
+        out = self._newton_fast(loads, free, delta, w, fast)
+        if not out[2].startswith('converged'):
+            spent = out[3]
+            out = self._newton(loads, free, delta, w, opts, t0)
+            if start is not None and not out[2].startswith('converged') \
+                    and out[2] != 'time_limit':
+                # A warm start can stall behind rollers frozen at the slicing limit (they keep
+                # the ring residual above tolerance); one cold restart resolves the cases seen.
+                delta, w = self._initial_state(loads, free, prescribed, None)
+                cold = self._newton(loads, free, delta, w, opts, t0)
+                out = cold[:3] + (out[3] + cold[3], out[4] + cold[4], cold[5])
+            out = out[:3] + (out[3] + spent, out[4] + spent, out[5])
         delta, w, status, iterations, roller_iterations, residual = out
         ev = self._evaluate(self._all, self._u(delta) - w, w, jacobian=False, slices=True)
         return build_result(self, case, delta, w, ev, status, iterations, roller_iterations,
@@ -242,6 +272,26 @@ class BearingModel:
         delta[~free] = prescribed[~free]
         return delta, w
 
+    def _approaches(self, rs: _RollerSet, d, w):
+        """Raceway slice approaches (n, 2, n_s) and flange approach (n,), not clipped (S-11)."""
+        x = np.stack([d, w], axis=1)                 # (n, 2, 3): inner uses u - w, outer w
+        coef = np.empty((x.shape[0], 2, 2))
+        coef[:, :, 0] = np.einsum('nci,nci->nc', x, rs.normal)
+        coef[:, :, 1] = rs.lever[:, None] * x[:, :, 2]
+        approach = coef @ self._slice_rows - self._crown_gap
+        d_f = np.einsum('ij,ij->i', d, rs.b_f) - self.geometry.flange_gap
+        return approach, d_f
+
+    def _contact_law(self, approach, d_f):
+        """Slice loads q and tangents k (S-6, S-14); flange load and tangent (S-8)."""
+        pos = np.maximum(approach, 0.0)
+        root = np.cbrt(np.cbrt(pos))                 # delta^(1/9), 2x faster than ** (1/9)
+        q = self._cdl * pos * root                   # q = c dl <delta>^(10/9)   Eq. (12), S-6
+        pos_f = np.maximum(d_f, 0.0)
+        sqrt_f = np.sqrt(pos_f)
+        c_f = self.geometry.c_f
+        return q, self._dcdl * root, c_f * pos_f * sqrt_f, 1.5 * c_f * sqrt_f   # Eq. (15)
+
     def _evaluate(self, rs: _RollerSet, d, w, jacobian=True, slices=False) -> _Eval:
         """
         Contact state of a set of rollers for relative motion d = u - w and roller motion w.
@@ -249,69 +299,41 @@ class BearingModel:
         Implements the approaches (S-11), the slice law (S-6), the flange law (S-8), the
         roller residual (S-12) and, with ``jacobian``, the tangents P and A (S-14).
         """
+        approach, d_f = self._approaches(rs, d, w)
+        q, k, q_f, k_f = self._contact_law(approach, d_f)
+        ev = self._assemble(rs, w, q, k, q_f, k_f, jacobian)
+        ev.load = (q[:, 0], q[:, 1]) if slices else None
+        return ev
+
+    def _assemble(self, rs: _RollerSet, w, q, k, q_f, k_f, jacobian=True) -> _Eval:
+        """Roller residual (S-12) and tangents (S-14) from slice and flange loads/tangents."""
         g = self.geometry
         mu = g.mu
-        lever = -rs.sign                     # b_k rot component = -s s_k  (S-11)
-        # approaches, (n, n_s)
-        d_i = (rs.n_i[:, 0] * d[:, 0] + rs.n_i[:, 1] * d[:, 1])[:, None] \
-            + (lever * d[:, 2])[:, None] * g.s_k - (g.h_k + g.clearance)
-        d_o = (rs.n_o[:, 0] * w[:, 0] + rs.n_o[:, 1] * w[:, 1])[:, None] \
-            + (lever * w[:, 2])[:, None] * g.s_k - (g.h_k + g.clearance)
-        np.maximum(d_i, 0.0, out=d_i)
-        np.maximum(d_o, 0.0, out=d_o)
-        root_i = d_i ** (1.0 / 9.0)
-        root_o = d_o ** (1.0 / 9.0)
-        q_i = self._cdl * d_i * root_i       # q = c dl <delta>^(10/9)   Eq. (12), S-6
-        q_o = self._cdl * d_o * root_o
-        big_q_i = q_i.sum(axis=1)
-        big_q_o = q_o.sum(axis=1)
-        m_i = lever * (q_i @ g.s_k)
-        m_o = lever * (q_o @ g.s_k)
-        d_f = np.maximum(np.einsum('ij,ij->i', d, rs.b_f) - g.flange_gap, 0.0)
-        sqrt_f = np.sqrt(d_f)
-        q_f = g.c_f * d_f * sqrt_f           # Q_f = c_f <delta_f>^(3/2)   Eq. (15), S-8
-
-        g_i = np.empty_like(d)
-        g_i[:, :2] = rs.n_i * big_q_i[:, None]
-        g_i[:, 2] = m_i
-        g_o = np.empty_like(d)
-        g_o[:, :2] = rs.n_o * big_q_o[:, None]
-        g_o[:, 2] = m_o
-        ring = g_i + q_f[:, None] * rs.b_f + (mu * big_q_i)[:, None] * rs.f_i
+        q_moments = q @ self._moments[:, :2]         # (n, 2, 2): sum q, sum q s_k
+        gen = np.empty((w.shape[0], 2, 3))          # generalised forces G_i, G_o (S-12)
+        gen[:, :, :2] = rs.normal[:, :, :2] * q_moments[:, :, 0, None]
+        gen[:, :, 2] = rs.lever[:, None] * q_moments[:, :, 1]
+        big_q_i = q_moments[:, 0, 0]
+        big_q_o = q_moments[:, 1, 0]
+        ring = gen[:, 0] + q_f[:, None] * rs.b_f + (mu * big_q_i)[:, None] * rs.f_i
         ev = _Eval()
         ev.ring = ring
-        ev.r = ring - g_o + (mu * big_q_o)[:, None] * rs.f_o - g.k_reg * w     # S-12
+        ev.r = ring - gen[:, 1] + (mu * big_q_o)[:, None] * rs.f_o - g.k_reg * w   # S-12
         ev.q_i, ev.q_o, ev.q_f = big_q_i, big_q_o, q_f
-        ev.load = (q_i, q_o) if slices else None
         if not jacobian:
             ev.a = ev.p = None
             return ev
-        k_i = (10.0 / 9.0) * self._cdl * root_i   # slice tangents, S-14
-        k_o = (10.0 / 9.0) * self._cdl * root_o
-        k_f = 1.5 * g.c_f * sqrt_f
-        big_k_i, grad_i = self._slice_tangent(rs.n_i, rs.aa_i, lever, k_i)
-        big_k_o, grad_o = self._slice_tangent(rs.n_o, rs.aa_o, lever, k_o)
-        p = big_k_i + k_f[:, None, None] * rs.bb_f \
-            + mu * rs.f_i[:, :, None] * grad_i[:, None, :]
-        a = -p - big_k_o + mu * rs.f_o[:, :, None] * grad_o[:, None, :]
+        k_moments = k @ self._moments                 # (n, 2, 3): S0, S1, S2 (S-14)
+        big_k = np.einsum('ncj,ncjk->nck', k_moments, rs.tangent_basis).reshape(-1, 2, 3, 3)
+        grad = np.empty((w.shape[0], 2, 3))                   # grad Q_i, grad Q_o
+        grad[:, :, :2] = rs.normal[:, :, :2] * k_moments[:, :, 0, None]
+        grad[:, :, 2] = rs.lever[:, None] * k_moments[:, :, 1]
+        p = big_k[:, 0] + k_f[:, None, None] * rs.bb_f \
+            + mu * rs.f_i[:, :, None] * grad[:, 0, None, :]
+        a = -p - big_k[:, 1] + mu * rs.f_o[:, :, None] * grad[:, 1, None, :]
         a[:, [0, 1, 2], [0, 1, 2]] -= g.k_reg
         ev.p, ev.a = p, a
         return ev
-
-    def _slice_tangent(self, n, aa, lever, k):
-        """K = sum_k k b b^T and grad Q = sum_k k b for b = (n_r, n_z, lever s_k)  (S-14)."""
-        s0 = k.sum(axis=1)
-        s1 = lever * (k @ self.geometry.s_k)
-        s2 = k @ self._s_k2
-        big_k = np.empty((k.shape[0], 3, 3))
-        big_k[:, :2, :2] = aa * s0[:, None, None]
-        big_k[:, :2, 2] = n * s1[:, None]
-        big_k[:, 2, :2] = big_k[:, :2, 2]
-        big_k[:, 2, 2] = s2
-        grad = np.empty((k.shape[0], 3))
-        grad[:, :2] = n * s0[:, None]
-        grad[:, 2] = s1
-        return big_k, grad
 
     def _roller_error(self, ev: _Eval, w):
         """Scaled roller residual, min of with and without regularisation (spec 7.3), (n,)."""
@@ -395,15 +417,87 @@ class BearingModel:
         active = (err > tol) & (ev.q_i + ev.q_o + ev.q_f >= floor) & ~frozen
         return w, ev, -1 if active.any() else int(frozen.sum()), max_iterations
 
-    def _newton(self, loads, free, delta, w, opts: SolverOptions, t0):
-        """Outer Newton on the free ring DOFs with the condensed tangent (spec 7.4)."""
+    def _scales(self, loads):
+        """Return F_ref, the ring residual scale, the roller tolerance and load floor (7.3-4)."""
         g = self.geometry
         f_ref = max(np.linalg.norm(loads[:3]), np.linalg.norm(loads[3:]) / g.r_c, 1000.0)
         scale = np.array([f_ref] * 3 + [f_ref * g.r_c] * 2)
         tol_r = max(1e-8 * f_ref, 1e-5)
         # Rollers below 10 tol_r = 1e-7 F_ref are accepted as they are (spec 7.3). A larger
         # floor (tried: 1e-6 F_ref) makes the ring residual noisy above the 1e-7 tolerance.
-        load_floor = 10.0 * tol_r
+        return f_ref, scale, tol_r, 10.0 * tol_r
+
+    def _step(self, ev, r_g, free, scale, limits):
+        """
+        Newton step of ring and rollers together by block elimination (S-14).
+
+        Returns (d_delta, d_w) with d_delta limited to ``limits`` (whole step scaled), or the
+        unbalanced-load direction when the condensed tangent is singular.
+        """
+        a_inv_p = _solve_batched(ev.a, ev.p)
+        a_inv_r = _solve_batched(ev.a, ev.r)
+        m = ev.p + ev.p @ a_inv_p                                   # P (I + A^-1 P)
+        k_c = -self._t_flat.T @ (m @ self.geometry.t_matrix).reshape(-1, 5)
+        rhs = -r_g + self._t_flat.T @ np.einsum('nij,nj->ni', ev.p, a_inv_r).ravel()
+        step = np.zeros(5)
+        try:
+            step[free] = np.linalg.solve(k_c[np.ix_(free, free)], rhs[free])
+            if not np.all(np.isfinite(step)):
+                raise np.linalg.LinAlgError
+        except np.linalg.LinAlgError:
+            # No stiffness yet (nothing in contact): push along the unbalanced load.
+            step[free] = r_g[free] / scale[free]
+        ratio = np.max(np.abs(step) / limits)
+        if ratio > 1.0:
+            step /= ratio
+        du = self._u(step)
+        d_w = -(a_inv_r + (a_inv_p @ du[:, :, None])[:, :, 0])
+        return step, d_w, du, ratio > 1.0
+
+    def _newton_fast(self, loads, free, delta, w, max_iterations):
+        """
+        Simultaneous Newton on the ring and all rollers, one evaluation per iteration.
+
+        The cheap path for warm starts (a new message close to the last one): no line search,
+        no roller sub-iterations. Returns the same tuple as :meth:`_newton`; the status is
+        ``'fast_failed'`` when it did not meet the same convergence test within
+        ``max_iterations`` (the caller then runs the robust nested Newton from the start).
+        """
+        f_ref, scale, tol_r, floor = self._scales(loads)
+        limits = FAST_LIMITS
+        n_free = int(free.sum())
+        w = w.copy()
+        delta = delta.copy()
+        ev = self._evaluate(self._all, self._u(delta) - w, w)
+        history = []
+        for it in range(max_iterations + 1):
+            r_g = loads + self._ring_force(ev)
+            err = float(np.max(np.abs(r_g[free]) / scale[free])) if n_free else 0.0
+            roller_err = self._roller_error(ev, w)
+            if err < 1e-7 and not np.any((roller_err > tol_r)
+                                         & (ev.q_i + ev.q_o + ev.q_f >= floor)):
+                return delta, w, 'converged', it, it, err
+            history.append(err)
+            # Give up early when the residual does not at least halve over two iterations
+            # (rollers entering contact make the undamped step crawl; the nested solver
+            # handles those).
+            if it == max_iterations or (it >= 3 and err > 0.5 * history[-3]):
+                break
+            step, d_w, du, _ = self._step(ev, r_g, free, scale, limits)
+            # A roller touching one raceway only has a nearly singular A (just the
+            # regularisation resists): keep its step within what the ring does there.
+            reach = np.maximum(np.abs(du[:, :2]).max(axis=1), FAST_ROLLER_REACH)
+            d_w *= np.minimum(1.0, reach / np.maximum(np.abs(d_w[:, :2]).max(axis=1),
+                                                      1e-300))[:, None]
+            delta = delta + step
+            w = w + d_w
+            ev = self._evaluate(self._all, self._u(delta) - w, w)
+        return delta, w, 'fast_failed', it, it, err
+
+    def _newton(self, loads, free, delta, w, opts: SolverOptions, t0):
+        """Outer Newton on the free ring DOFs with the condensed tangent (spec 7.4)."""
+        g = self.geometry
+        f_ref, scale, tol_r, load_floor = self._scales(loads)
         limits = np.array([0.05, 0.05, 0.05, 5e-4, 5e-4])      # mm, mm, mm, rad, rad
         n_free = int(free.sum())
         roller_its = 0
@@ -443,27 +537,7 @@ class BearingModel:
                 status = 'time_limit'
                 break
             iteration += 1
-            a_inv_p = _solve_batched(ev.a, ev.p)
-            a_inv_r = _solve_batched(ev.a, ev.r)
-            m = ev.p + ev.p @ a_inv_p                           # P (I + A^-1 P)
-            k_c = -self._t_flat.T @ (m @ g.t_matrix).reshape(-1, 5)   # condensed tangent S-14
-            rhs = -r_g + self._t_flat.T @ np.einsum('nij,nj->ni', ev.p, a_inv_r).ravel()
-            step = np.zeros(5)
-            k_ff = k_c[np.ix_(free, free)]
-            try:
-                step[free] = np.linalg.solve(k_ff, rhs[free])
-                if not np.all(np.isfinite(step)):
-                    raise np.linalg.LinAlgError
-            except np.linalg.LinAlgError:
-                # No stiffness yet (nothing in contact): push along the unbalanced load.
-                step[free] = r_g[free] / scale[free]
-            lim = limits * trust
-            ratio = np.max(np.abs(step) / lim)
-            limited = ratio > 1.0
-            if limited:
-                step /= ratio
-            du = self._u(step)
-            dw = -(a_inv_r + (a_inv_p @ du[:, :, None])[:, :, 0])
+            step, dw, du, limited = self._step(ev, r_g, free, scale, limits * trust)
             # Clip the predictor of each roller to the ring's own motion there: a roller that
             # is just entering contact has a nearly singular A and would be thrown far off.
             reach = np.maximum(np.abs(du[:, :2]).max(axis=1), 1e-6)
