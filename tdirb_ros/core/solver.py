@@ -57,6 +57,8 @@ FAST_ITERATIONS_COLD = 0
 FAST_LIMITS = 8.0 * np.array([0.05, 0.05, 0.05, 5e-4, 5e-4])
 # Smallest per-roller step allowed in the fast path, mm (the spec's inner step limit).
 FAST_ROLLER_REACH = 0.02
+# Ring residual (scaled) below which rollers frozen at the slicing limit stay frozen.
+PERSISTENT_FREEZE_BELOW = 1e-4
 # Armijo halvings of a roller step before the roller is frozen at the slicing limit (spec 7.3).
 # Tried 6: three case (a) sweeps points then failed to converge in 60 iterations.
 MAX_HALVINGS = 12
@@ -335,6 +337,40 @@ class BearingModel:
         ev.p, ev.a = p, a
         return ev
 
+    def _active_set_direction(self, rs: _RollerSet, u, w, a, r):
+        """
+        Roller Newton step whose contact model is the contact set after the step.
+
+        Slices (and the flange) that the step separates are modelled as unloaded; those it
+        brings into contact get the secant stiffness at the predicted approach; the step is
+        solved again until the predicted set repeats (at most 4 solves). Used for rollers on
+        which the tangent step found no descent.
+        """
+        approach, d_f = self._approaches(rs, u - w, w)
+        q, k, q_f, k_f = self._contact_law(approach, d_f)
+        touching, touching_f = approach > 0.0, d_f > 0.0
+        active, active_f = touching, touching_f
+        step = -_solve_batched(a, r)
+        for _ in range(4):
+            w_new = w + step
+            predicted, predicted_f = self._approaches(rs, u - w_new, w_new)
+            new_active, new_active_f = predicted > 0.0, predicted_f > 0.0
+            if np.array_equal(new_active, active) and np.array_equal(new_active_f, active_f):
+                break
+            active, active_f = new_active, new_active_f
+            closing = active & ~touching
+            k_m = np.where(active, k, 0.0)
+            k_m[closing] = self._cdl * np.cbrt(np.cbrt(predicted[closing]))   # secant
+            q_m = np.where(touching, q, k_m * approach) * active
+            closing_f = active_f & ~touching_f
+            kf_m = np.where(active_f, k_f, 0.0)
+            kf_m[closing_f] = self.geometry.c_f * np.sqrt(predicted_f[closing_f])
+            qf_m = np.where(touching_f, q_f, kf_m * d_f) * active_f
+            model = self._assemble(rs, w, q_m, k_m, qf_m, kf_m)
+            step = -_solve_batched(model.a, model.r)
+        size = np.maximum(np.abs(step[:, :2]).max(axis=1) / 0.02, np.abs(step[:, 2]) / 5e-4)
+        return step / np.maximum(size, 1.0)[:, None]
+
     def _roller_error(self, ev: _Eval, w):
         """Scaled roller residual, min of with and without regularisation (spec 7.3), (n,)."""
         sc = self._roller_scale
@@ -342,29 +378,33 @@ class BearingModel:
         e2 = np.abs((ev.r + self.geometry.k_reg * w) * sc).max(axis=1)
         return np.minimum(e1, e2)
 
-    def _equilibrate(self, u, w, tol, max_iterations, load_floor=0.0):
+    def _equilibrate(self, u, w, tol, max_iterations, load_floor=0.0, frozen=None):
         """
         Damped Newton on all rollers at once for a fixed ring motion u (spec 7.3).
 
         Each roller has its own step limit, starting at the spec's 0.02 mm / 5e-4 rad and
         doubling (up to 64x) after every full step that the limit cut, halving after a
         backtracked one; a roller far from equilibrium (e.g. after a large ring step) then
-        needs a few iterations instead of dozens. Returns (w, ev, converged, iterations);
-        ``ev`` holds tangents at the returned w. Rollers whose total contact load is below
-        ``max(10 tol, load_floor)`` [N] are accepted as they are ("barely touching").
+        needs a few iterations instead of dozens. Rollers whose total contact load is below
+        ``max(10 tol, load_floor)`` [N] are accepted as they are ("barely touching"). Rollers in
+        ``frozen`` (n,) bool are left where they are; rollers on which no descent is found are
+        added to it (their contact is narrower than a slice).
+
+        Returns (w, ev, ok, frozen, iterations): ``ok`` is False when some roller hit the
+        iteration cap; ``ev`` holds tangents at the returned w.
         """
+        frozen = np.zeros(w.shape[0], dtype=bool) if frozen is None else frozen.copy()
         floor = max(10.0 * tol, load_floor)
         rs = self._all
         w = w.copy()
         ev = self._evaluate(rs, u - w, w)
         sc = self._roller_scale
         trust = np.ones(w.shape[0])
-        frozen = np.zeros(w.shape[0], dtype=bool)
         for it in range(max_iterations):
             err = self._roller_error(ev, w)
             active = (err > tol) & (ev.q_i + ev.q_o + ev.q_f >= floor) & ~frozen
             if not active.any():
-                return w, ev, int(frozen.sum()), it
+                return w, ev, True, frozen, it
             idx = np.nonzero(active)[0]
             step = -_solve_batched(ev.a[idx], ev.r[idx])
             limit = trust[idx] * np.minimum(
@@ -391,15 +431,13 @@ class BearingModel:
                 if not pending.any():
                     break
                 if halving == MAX_HALVINGS and not steepest:
-                    # No descent along the Newton direction (the Jacobian jumps where a slice
-                    # enters contact): try the steepest descent of the merit, -A^T S^2 R,
-                    # scaled to the step limit.
+                    # No descent along the Newton direction: the tangent model misses slices
+                    # that the step closes (stiffness delta^(1/9) is 0 at contact) or opens.
+                    # Re-solve with the contact set the step predicts (active-set step).
                     steepest = True
                     stuck = idx[pending]
-                    grad = -np.einsum('nji,nj->ni', ev.a[stuck], ev.r[stuck] * sc ** 2)
-                    size = np.maximum(np.abs(grad[:, :2]).max(axis=1) / 0.02,
-                                      np.abs(grad[:, 2]) / 5e-4)
-                    step[pending] = grad / np.maximum(size, 1e-300)[:, None]
+                    step[pending] = self._active_set_direction(
+                        rs.subset(stuck), u[stuck], w[stuck], ev.a[stuck], ev.r[stuck])
                     alpha[pending] = 1.0
                     continue
                 if halving == 2 * MAX_HALVINGS + 1:
@@ -415,7 +453,7 @@ class BearingModel:
             trust[idx[shrink]] = np.maximum(trust[idx[shrink]] * 0.5, 1.0)
         err = self._roller_error(ev, w)
         active = (err > tol) & (ev.q_i + ev.q_o + ev.q_f >= floor) & ~frozen
-        return w, ev, -1 if active.any() else int(frozen.sum()), max_iterations
+        return w, ev, not active.any(), frozen, max_iterations
 
     def _scales(self, loads):
         """Return F_ref, the ring residual scale, the roller tolerance and load floor (7.3-4)."""
@@ -502,19 +540,26 @@ class BearingModel:
         n_free = int(free.sum())
         roller_its = 0
 
+        frozen = np.zeros(w.shape[0], dtype=bool)
+
         def ring_state(delta_, w_, err_hint):
+            # Near convergence, rollers frozen at the slicing limit are not iterated on again;
+            # they follow the ring by the linear predictor only, so R_g(delta) stays smooth
+            # (re-freezing them elsewhere in every trial made it noisy). Far from it, every
+            # roller solve starts unfrozen (a roller frozen in a bad early state stays wrong).
             nonlocal roller_its
             tol = max(tol_r, 1e-4 * err_hint * f_ref)            # inexact Newton (spec 7.3)
             u = self._u(delta_)
-            w_, ev_, unresolved_, its_ = self._equilibrate(u, w_, tol,
-                                                           opts.max_roller_iterations,
-                                                           load_floor)
+            keep = frozen if err_hint < PERSISTENT_FREEZE_BELOW else None
+            w_, ev_, ok_, frozen_, its_ = self._equilibrate(u, w_, tol,
+                                                            opts.max_roller_iterations,
+                                                            load_floor, keep)
             roller_its += its_
             r_g = loads + self._ring_force(ev_)
             err_ = float(np.max(np.abs(r_g[free]) / scale[free])) if n_free else 0.0
-            return w_, ev_, r_g, err_, unresolved_ >= 0 and tol <= tol_r
+            return w_, ev_, r_g, err_, ok_ and tol <= tol_r, frozen_
 
-        w, ev, r_g, err, tight = ring_state(delta, w, 1.0)
+        w, ev, r_g, err, tight, frozen = ring_state(delta, w, 1.0)
         trust = 1.0
         history = [err]
         status = 'max_iterations'
@@ -528,7 +573,7 @@ class BearingModel:
                     status = 'rollers_not_converged'
                     break
                 iteration += 1
-                w, ev, r_g, err, tight = ring_state(delta, w, 0.0)
+                w, ev, r_g, err, tight, frozen = ring_state(delta, w, 0.0)
                 continue
             if iteration >= opts.max_iterations:
                 status = 'max_iterations'
@@ -555,13 +600,13 @@ class BearingModel:
                 alpha *= 0.5
             if not accepted:
                 if err < opts.stall_tolerance:
-                    w, ev, r_g, err, tight = ring_state(delta, w, 0.0)
+                    w, ev, r_g, err, tight, frozen = ring_state(delta, w, 0.0)
                     status = 'converged_stalled'
                     break
                 # Take the smallest step anyway and shrink the trust region.
                 trust = max(trust * 0.25, 0.05)
             delta = delta + alpha * step
-            w, ev, r_g, err, tight = trial
+            w, ev, r_g, err, tight, frozen = trial
             if accepted and alpha == 1.0 and limited:
                 trust = min(trust * 2.0, 32.0)
             elif alpha < 1.0:
@@ -570,7 +615,7 @@ class BearingModel:
             # Stall (spec 7.4): < 10 % progress over 5 iterations while below 1e-3.
             if len(history) > 5 and err < 1e-3 and err > 0.9 * history[-6] \
                     and err < opts.stall_tolerance:
-                w, ev, r_g, err, tight = ring_state(delta, w, 0.0)
+                w, ev, r_g, err, tight, frozen = ring_state(delta, w, 0.0)
                 if err < opts.stall_tolerance:
                     status = 'converged_stalled'
                     break
@@ -602,7 +647,7 @@ class BearingModel:
         loads = np.asarray(loads_si, dtype=float) * LOAD_TO_INTERNAL
         n = self.geometry.n_total
         w0 = start.w.copy() if start is not None else np.zeros((n, 3))
-        w, ev, _, _ = self._equilibrate(self._u(delta), w0, 1e-9, 200)
+        w, ev, _, _, _ = self._equilibrate(self._u(delta), w0, 1e-9, 200)
         a_inv_p = _solve_batched(ev.a, ev.p)
         m = ev.p + ev.p @ a_inv_p
         k_c = -self._t_flat.T @ (m @ self.geometry.t_matrix).reshape(-1, 5)
