@@ -230,19 +230,24 @@ class BearingModel:
         prescribed = np.array([0.0 if p is None else p for p in case.prescribed]) \
             * DISPLACEMENT_TO_INTERNAL
         delta, w = self._initial_state(loads, free, prescribed, start)
-        fast = FAST_ITERATIONS_WARM if start is not None else FAST_ITERATIONS_COLD
-        out = self._newton_fast(loads, free, delta, w, fast)
-        if not out[2].startswith('converged'):
-            spent = out[3]
-            out = self._newton(loads, free, delta, w, opts, t0)
-            if start is not None and not out[2].startswith('converged') \
-                    and out[2] != 'time_limit':
-                # A warm start can stall behind rollers frozen at the slicing limit (they keep
-                # the ring residual above tolerance); one cold restart resolves the cases seen.
-                delta, w = self._initial_state(loads, free, prescribed, None)
-                cold = self._newton(loads, free, delta, w, opts, t0)
-                out = cold[:3] + (out[3] + cold[3], out[4] + cold[4], cold[5])
-            out = out[:3] + (out[3] + spent, out[4] + spent, out[5])
+        # Strategies in order, each bounded by opts (iterations, time); the first that
+        # converges wins. (1) the fast simultaneous Newton; (2) the nested Newton, freezing
+        # unresolvable rollers for the rest of the solve once near convergence; (3) the same
+        # without that (one random case needs it); (4) for a warm start, all over from cold.
+        spent_outer = spent_roller = 0
+        out = self._newton_fast(loads, free, delta, w, FAST_ITERATIONS_WARM if start is not None
+                                else FAST_ITERATIONS_COLD)
+        plans = [(delta, w, PERSISTENT_FREEZE_BELOW), (delta, w, 0.0)]
+        if start is not None:
+            cold_delta, cold_w = self._initial_state(loads, free, prescribed, None)
+            plans.append((cold_delta, cold_w, PERSISTENT_FREEZE_BELOW))
+        for plan_delta, plan_w, persist in plans:
+            if out[2].startswith('converged') or out[2] == 'time_limit':
+                break
+            spent_outer += out[3]
+            spent_roller += out[4]
+            out = self._newton(loads, free, plan_delta, plan_w, opts, t0, persist)
+        out = out[:3] + (out[3] + spent_outer, out[4] + spent_roller, out[5])
         delta, w, status, iterations, roller_iterations, residual = out
         ev = self._evaluate(self._all, self._u(delta) - w, w, jacobian=False, slices=True)
         return build_result(self, case, delta, w, ev, status, iterations, roller_iterations,
@@ -532,8 +537,13 @@ class BearingModel:
             ev = self._evaluate(self._all, self._u(delta) - w, w)
         return delta, w, 'fast_failed', it, it, err
 
-    def _newton(self, loads, free, delta, w, opts: SolverOptions, t0):
-        """Outer Newton on the free ring DOFs with the condensed tangent (spec 7.4)."""
+    def _newton(self, loads, free, delta, w, opts: SolverOptions, t0, persist_freeze=0.0):
+        """
+        Outer Newton on the free ring DOFs with the condensed tangent (spec 7.4).
+
+        Rollers frozen at the slicing limit stay frozen once the ring residual is below
+        ``persist_freeze`` (0 = never).
+        """
         g = self.geometry
         f_ref, scale, tol_r, load_floor = self._scales(loads)
         limits = np.array([0.05, 0.05, 0.05, 5e-4, 5e-4])      # mm, mm, mm, rad, rad
@@ -550,7 +560,7 @@ class BearingModel:
             nonlocal roller_its
             tol = max(tol_r, 1e-4 * err_hint * f_ref)            # inexact Newton (spec 7.3)
             u = self._u(delta_)
-            keep = frozen if err_hint < PERSISTENT_FREEZE_BELOW else None
+            keep = frozen if err_hint < persist_freeze else None
             w_, ev_, ok_, frozen_, its_ = self._equilibrate(u, w_, tol,
                                                             opts.max_roller_iterations,
                                                             load_floor, keep)
