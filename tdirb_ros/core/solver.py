@@ -235,8 +235,12 @@ class BearingModel:
         # unresolvable rollers for the rest of the solve once near convergence; (3) the same
         # without that (one random case needs it); (4) for a warm start, all over from cold.
         spent_outer = spent_roller = 0
-        out = self._newton_fast(loads, free, delta, w, FAST_ITERATIONS_WARM if start is not None
-                                else FAST_ITERATIONS_COLD)
+        # The fast path starts from the previous state itself (old prescribed values) and
+        # moves the prescribed DOFs within its Newton steps, rollers following.
+        fast_delta = start.delta.copy() if start is not None and delta.shape == \
+            start.delta.shape else delta
+        out = self._newton_fast(loads, free, fast_delta, w, FAST_ITERATIONS_WARM
+                                if start is not None else FAST_ITERATIONS_COLD, delta)
         plans = [(delta, w, PERSISTENT_FREEZE_BELOW), (delta, w, 0.0)]
         if start is not None:
             cold_delta, cold_w = self._initial_state(loads, free, prescribed, None)
@@ -470,19 +474,29 @@ class BearingModel:
         # floor (tried: 1e-6 F_ref) makes the ring residual noisy above the 1e-7 tolerance.
         return f_ref, scale, tol_r, 10.0 * tol_r
 
-    def _step(self, ev, r_g, free, scale, limits):
+    def _step(self, ev, r_g, free, scale, limits, fixed=None, accepted=None):
         """
         Newton step of ring and rollers together by block elimination (S-14).
 
-        Returns (d_delta, d_w) with d_delta limited to ``limits`` (whole step scaled), or the
-        unbalanced-load direction when the condensed tangent is singular.
+        ``fixed`` (5,) gives the step of the displacement-controlled DOFs (a changed
+        prescription; default 0): the free DOFs and the rollers then follow it consistently
+        (the first-order predictor of spec 7.3). Returns (d_delta, d_w, d_u, limited) with
+        d_delta limited to ``limits`` (whole step scaled), or the unbalanced-load direction
+        when the condensed tangent is singular. Rollers in ``accepted`` (n,) bool keep their
+        residual (barely touching or frozen at the slicing limit: correcting it would move
+        them far on their nearly singular A); they only follow the ring.
         """
         a_inv_p = _solve_batched(ev.a, ev.p)
         a_inv_r = _solve_batched(ev.a, ev.r)
+        if accepted is not None:
+            a_inv_r[accepted] = 0.0
         m = ev.p + ev.p @ a_inv_p                                   # P (I + A^-1 P)
         k_c = -self._t_flat.T @ (m @ self.geometry.t_matrix).reshape(-1, 5)
         rhs = -r_g + self._t_flat.T @ np.einsum('nij,nj->ni', ev.p, a_inv_r).ravel()
         step = np.zeros(5)
+        if fixed is not None:
+            step[~free] = fixed[~free]
+            rhs = rhs - k_c @ step
         try:
             step[free] = np.linalg.solve(k_c[np.ix_(free, free)], rhs[free])
             if not np.all(np.isfinite(step)):
@@ -497,7 +511,7 @@ class BearingModel:
         d_w = -(a_inv_r + (a_inv_p @ du[:, :, None])[:, :, 0])
         return step, d_w, du, ratio > 1.0
 
-    def _newton_fast(self, loads, free, delta, w, max_iterations):
+    def _newton_fast(self, loads, free, delta, w, max_iterations, target):
         """
         Simultaneous Newton on the ring and all rollers, one evaluation per iteration.
 
@@ -517,8 +531,9 @@ class BearingModel:
             r_g = loads + self._ring_force(ev)
             err = float(np.max(np.abs(r_g[free]) / scale[free])) if n_free else 0.0
             roller_err = self._roller_error(ev, w)
-            if err < 1e-7 and not np.any((roller_err > tol_r)
-                                         & (ev.q_i + ev.q_o + ev.q_f >= floor)):
+            fixed = np.where(free, 0.0, target - delta)        # prescription still to reach
+            unconverged = (roller_err > tol_r) & (ev.q_i + ev.q_o + ev.q_f >= floor)
+            if err < 1e-7 and not fixed.any() and not unconverged.any():
                 return delta, w, 'converged', it, it, err
             history.append(err)
             # Give up early when the residual does not at least halve over two iterations
@@ -526,13 +541,16 @@ class BearingModel:
             # handles those).
             if it == max_iterations or (it >= 3 and err > 0.5 * history[-3]):
                 break
-            step, d_w, du, _ = self._step(ev, r_g, free, scale, limits)
+            step, d_w, du, limited = self._step(ev, r_g, free, scale, limits, fixed,
+                                                accepted=~unconverged)
             # A roller touching one raceway only has a nearly singular A (just the
             # regularisation resists): keep its step within what the ring does there.
             reach = np.maximum(np.abs(du[:, :2]).max(axis=1), FAST_ROLLER_REACH)
             d_w *= np.minimum(1.0, reach / np.maximum(np.abs(d_w[:, :2]).max(axis=1),
                                                       1e-300))[:, None]
             delta = delta + step
+            if not limited:
+                delta[~free] = target[~free]                  # exactly, not up to rounding
             w = w + d_w
             ev = self._evaluate(self._all, self._u(delta) - w, w)
         return delta, w, 'fast_failed', it, it, err

@@ -1,0 +1,268 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Offline replay of rosbag2 files with the pure-Python ``rosbags`` library (no rclpy).
+
+Every message of the input bag is copied unchanged into the output bag; for every wrench the
+outputs the live node publishes are added (same topics, layouts and diagnostics, made by the
+same :mod:`tdirb_ros.monitor` code). The output is written to a temporary directory beside the
+target and renamed into place only when the whole input was read.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import os
+from pathlib import Path
+import shutil
+import sys
+import time
+from typing import Callable, Optional
+
+import numpy as np
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
+from rosbags.interfaces import QosTime
+from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
+from rosbags.serde import SerdeError
+from rosbags.typesys import get_typestore, Stores
+
+from .core import BearingModel
+from .messages import misalignment_sample, wrench_sample, WrenchSample
+from .monitor import (ARRAY_TOPICS, DIAGNOSTICS_TOPIC, MonitorCore, MonitorSettings, Outcome,
+                      Pairer, roller_arrays)
+
+WRENCH_TYPE = 'geometry_msgs/msg/WrenchStamped'
+MISALIGNMENT_TYPE = 'geometry_msgs/msg/Vector3Stamped'
+ARRAY_TYPE = 'std_msgs/msg/Float64MultiArray'
+DIAGNOSTICS_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+_INFINITE = QosTime(sec=0x7FFFFFFF, nsec=0xFFFFFFFF)   # rosbag2's "infinite" duration
+# The node's output QoS (reliable, keep last 10), recorded with the output connections.
+OUTPUT_QOS = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE,
+                 _INFINITE, _INFINITE, QosLiveliness.AUTOMATIC, _INFINITE, False)
+STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+
+
+class ReplayError(Exception):
+    """The replay could not be done (bad bag, bad arguments); the message says why."""
+
+
+@dataclass
+class ReplaySummary:
+    """Counts of one replay."""
+
+    read: int = 0            # wrench messages read
+    solved: int = 0
+    failed: int = 0          # wrenches that produced an ERROR diagnostic instead of a result
+    misalignments: int = 0
+    copied: int = 0          # input messages copied
+    elapsed: float = 0.0
+
+    def line(self) -> str:
+        """One-line summary for the terminal."""
+        rate = self.read / self.elapsed if self.elapsed > 0 else 0.0
+        return (f'{self.read} wrenches read, {self.solved} solved, {self.failed} failed, '
+                f'{self.misalignments} misalignment samples, {self.elapsed:.2f} s, '
+                f'{rate:.0f} messages/s')
+
+
+def output_topic(namespace: str, name: str) -> str:
+    """Absolute output topic: ``/diagnostics`` stays absolute, the rest go under namespace."""
+    if name.startswith('/'):
+        return name
+    ns = namespace.strip('/')
+    return f'/{ns}/{name}' if ns else f'/{name}'
+
+
+def _array_msg(values: np.ndarray, layout):
+    t = TYPESTORE.types
+    dims = [t['std_msgs/msg/MultiArrayDimension'](label=label, size=size, stride=stride)
+            for label, size, stride in layout]
+    return t[ARRAY_TYPE](layout=t['std_msgs/msg/MultiArrayLayout'](dim=dims, data_offset=0),
+                         data=np.ascontiguousarray(values, dtype=np.float64).ravel())
+
+
+def _diagnostics_msg(outcome: Outcome):
+    t = TYPESTORE.types
+    stamp = outcome.wrench.stamp_ns
+    header = t['std_msgs/msg/Header'](
+        stamp=t['builtin_interfaces/msg/Time'](sec=stamp // 1_000_000_000,
+                                               nanosec=stamp % 1_000_000_000),
+        frame_id=outcome.wrench.frame_id)
+    statuses = [t['diagnostic_msgs/msg/DiagnosticStatus'](
+        level=s.level, name=s.name, message=s.message, hardware_id=s.hardware_id,
+        values=[t['diagnostic_msgs/msg/KeyValue'](key=k, value=v) for k, v in s.values])
+        for s in outcome.statuses]
+    return t[DIAGNOSTICS_TYPE](header=header, status=statuses)
+
+
+def replay(input_bag: Path, output_bag: Path, model: BearingModel,
+           settings: Optional[MonitorSettings] = None, *, wrench_topic: str = '/shaft/wrench',
+           misalignment_topic: str = '/shaft/misalignment', namespace: str = '',
+           storage: str = 'mcap', overwrite: bool = False, partial: bool = False,
+           progress: Optional[Callable[[int], None]] = None) -> ReplaySummary:
+    """
+    Replay ``input_bag`` through the monitor and write ``output_bag``.
+
+    Raises :class:`ReplayError` with a one-line reason; then no output exists under the
+    target name (with ``partial``, what was solved is kept as ``<output>.partial``).
+    """
+    settings = settings or MonitorSettings()
+    input_bag, output_bag = Path(input_bag), Path(output_bag)
+    if storage not in STORAGES:
+        raise ReplayError(f'--storage must be mcap or sqlite3, not {storage!r}')
+    if not input_bag.exists():
+        raise ReplayError(f'input bag {input_bag} does not exist')
+    if output_bag.resolve() == input_bag.resolve():
+        raise ReplayError('the output bag must not be the input bag')
+    if output_bag.exists() and not overwrite:
+        raise ReplayError(f'output {output_bag} exists (use --overwrite to replace it)')
+    if not output_bag.parent.resolve().is_dir():
+        raise ReplayError(f'output directory {output_bag.parent} does not exist')
+    tmp = output_bag.parent / f'.{output_bag.name}.tmp-{os.getpid()}'
+    shutil.rmtree(tmp, ignore_errors=True)
+    summary = ReplaySummary()
+    t0 = time.perf_counter()
+    try:
+        reader = Reader(input_bag)
+        reader.open()
+    except (ReaderError, FileNotFoundError, OSError, ValueError) as err:
+        raise ReplayError(f'{input_bag}: cannot open bag: {err}') from err
+    try:
+        _check_topics(reader, input_bag, wrench_topic, misalignment_topic)
+        with Writer(tmp, version=9, storage_plugin=STORAGES[storage]) as writer:
+            _run(reader, writer, model, settings, summary, input_bag, wrench_topic,
+                 misalignment_topic, namespace, progress)
+    except BaseException as err:
+        reader.close()
+        if partial and tmp.exists() and summary.read:
+            target = output_bag.with_name(output_bag.name + '.partial')
+            shutil.rmtree(target, ignore_errors=True)
+            os.replace(tmp, target)
+        else:
+            shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(err, (ReplayError, KeyboardInterrupt)):
+            raise
+        if isinstance(err, WriterError):
+            raise ReplayError(f'{output_bag}: cannot write: {err}') from err
+        raise ReplayError(f'{input_bag}: unreadable after {summary.read} wrench messages '
+                          f'({type(err).__name__}: {err})') from err
+    reader.close()
+    _move_into_place(tmp, output_bag)
+    summary.elapsed = time.perf_counter() - t0
+    return summary
+
+
+def _check_topics(reader, input_bag, wrench_topic, misalignment_topic):
+    topics = {c.topic: c.msgtype for c in reader.connections}
+    if wrench_topic not in topics:
+        raise ReplayError(f'{input_bag}: no {wrench_topic} topic (topics: '
+                          f'{", ".join(sorted(topics)) or "none"})')
+    if topics[wrench_topic] != WRENCH_TYPE:
+        raise ReplayError(f'{input_bag}: {wrench_topic} is {topics[wrench_topic]}, expected '
+                          f'{WRENCH_TYPE}')
+    if misalignment_topic in topics and topics[misalignment_topic] != MISALIGNMENT_TYPE:
+        raise ReplayError(f'{input_bag}: {misalignment_topic} is {topics[misalignment_topic]},'
+                          f' expected {MISALIGNMENT_TYPE}')
+    if not any(c.msgcount for c in reader.connections if c.topic == wrench_topic):
+        raise ReplayError(f'{input_bag}: {wrench_topic} has no messages')
+
+
+def _run(reader, writer, model, settings, summary, input_bag, wrench_topic,
+         misalignment_topic, namespace, progress):
+    copies = {}
+    for conn in reader.connections:
+        copies[conn.id] = writer.add_connection(
+            conn.topic, conn.msgtype, msgdef=conn.msgdef.data, rihs01=conn.digest,
+            serialization_format=conn.ext.serialization_format,
+            offered_qos_profiles=conn.ext.offered_qos_profiles)
+    outputs = {name: writer.add_connection(output_topic(namespace, name), ARRAY_TYPE,
+                                           typestore=TYPESTORE,
+                                           offered_qos_profiles=[OUTPUT_QOS])
+               for name in ARRAY_TOPICS}
+    diag = writer.add_connection(DIAGNOSTICS_TOPIC, DIAGNOSTICS_TYPE, typestore=TYPESTORE,
+                                 offered_qos_profiles=[OUTPUT_QOS])
+    core = MonitorCore(model, settings)
+    pairer = Pairer(settings, max_pending=1_000_000)
+    log_times = {}
+
+    def emit(now_s, flush=False):
+        for wrench, misalignment in pairer.ready(now_s, flush=flush):
+            outcome = core.process(wrench, misalignment)
+            t_log = log_times.pop(id(wrench))
+            if outcome.result is not None:
+                arrays, layout = roller_arrays(outcome.result)
+                for name, values in arrays.items():
+                    writer.write(outputs[name], t_log, TYPESTORE.serialize_cdr(
+                        _array_msg(values, layout), ARRAY_TYPE))
+                summary.solved += outcome.result.converged
+                summary.failed += not outcome.result.converged
+            else:
+                summary.failed += 1
+            writer.write(diag, t_log, TYPESTORE.serialize_cdr(_diagnostics_msg(outcome),
+                                                              DIAGNOSTICS_TYPE))
+
+    for conn, t_log, raw in reader.messages():
+        writer.write(copies[conn.id], t_log, raw)
+        summary.copied += 1
+        now_s = t_log * 1e-9           # the bag's clock stands in for wall time
+        if conn.topic == wrench_topic:
+            summary.read += 1
+            try:
+                sample = wrench_sample(TYPESTORE.deserialize_cdr(raw, conn.msgtype))
+            except (SerdeError, ValueError, AssertionError, IndexError, KeyError) as err:
+                sample = WrenchSample(t_log, '', (0.0,) * 5, 0.0,
+                                      f'cannot decode message: {type(err).__name__}')
+            log_times[id(sample)] = t_log
+            pairer.add_wrench(sample, now_s)
+            if progress:
+                progress(summary.read)
+        elif conn.topic == misalignment_topic:
+            try:
+                pairer.add_misalignment(misalignment_sample(
+                    TYPESTORE.deserialize_cdr(raw, conn.msgtype)))
+                summary.misalignments += 1
+            except (SerdeError, ValueError, AssertionError, IndexError, KeyError):
+                pass
+        emit(now_s)
+    emit(float('inf'), flush=True)
+
+
+def _move_into_place(tmp: Path, target: Path) -> None:
+    """Rename the finished bag into place, replacing an existing one only at the very end."""
+    if target.exists():
+        old = target.parent / f'.{target.name}.old-{os.getpid()}'
+        os.replace(target, old)
+        os.replace(tmp, target)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(tmp, target)
+
+
+def terminal_progress(total: int):
+    """Return a progress callback drawing a bar on stderr, or None when it is not a TTY."""
+    if not sys.stderr.isatty():
+        return None
+    start = time.perf_counter()
+
+    def show(done: int) -> None:
+        if done % 50 and done != total:
+            return
+        frac = done / total if total else 1.0
+        bar = '#' * int(30 * frac)
+        rate = done / max(time.perf_counter() - start, 1e-9)
+        sys.stderr.write(f'\r[{bar:<30}] {done}/{total} wrenches {rate:.0f}/s')
+        sys.stderr.flush()
+    return show
