@@ -22,11 +22,14 @@ endif
 
 venv: $(STAMP)
 
-$(STAMP): requirements.txt requirements-ros.txt requirements-dev.txt setup.py
+$(STAMP): requirements.txt requirements-ros.txt requirements-dev.txt setup.py setup.cfg Makefile
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --disable-pip-version-check -q -r requirements-ros.txt \
 		-r requirements.txt -r requirements-dev.txt
 	$(PY) -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e .
+	# setup.cfg puts the executables in lib/tdirb_ros (where `ros2 run` looks); link them
+	# into the venv's bin for pip-world users.
+	for exe in $(VENV)/lib/tdirb_ros/*; do ln -sf "../lib/tdirb_ros/$${exe##*/}" $(VENV)/bin/; done
 	touch $(STAMP)
 
 demo: venv

@@ -131,8 +131,12 @@ def replay(input_bag: Path, output_bag: Path, model: BearingModel,
         raise ReplayError(f'output {output_bag} exists (use --overwrite to replace it)')
     if not output_bag.parent.resolve().is_dir():
         raise ReplayError(f'output directory {output_bag.parent} does not exist')
-    tmp = output_bag.parent / f'.{output_bag.name}.tmp-{os.getpid()}'
-    shutil.rmtree(tmp, ignore_errors=True)
+    # rosbags names the storage file after the bag directory, so the bag is written under its
+    # final name inside a hidden temporary directory beside the target, then moved out.
+    tmp_parent = output_bag.parent / f'.{output_bag.name}.tmp-{os.getpid()}'
+    shutil.rmtree(tmp_parent, ignore_errors=True)
+    tmp_parent.mkdir()
+    tmp = tmp_parent / output_bag.name
     summary = ReplaySummary()
     t0 = time.perf_counter()
     try:
@@ -151,8 +155,7 @@ def replay(input_bag: Path, output_bag: Path, model: BearingModel,
             target = output_bag.with_name(output_bag.name + '.partial')
             shutil.rmtree(target, ignore_errors=True)
             os.replace(tmp, target)
-        else:
-            shutil.rmtree(tmp, ignore_errors=True)
+        shutil.rmtree(tmp_parent, ignore_errors=True)
         if isinstance(err, (ReplayError, KeyboardInterrupt)):
             raise
         if isinstance(err, WriterError):
@@ -161,6 +164,7 @@ def replay(input_bag: Path, output_bag: Path, model: BearingModel,
                           f'({type(err).__name__}: {err})') from err
     reader.close()
     _move_into_place(tmp, output_bag)
+    shutil.rmtree(tmp_parent, ignore_errors=True)
     summary.elapsed = time.perf_counter() - t0
     return summary
 

@@ -31,8 +31,11 @@ import sys
 import tempfile
 from typing import Iterator, Optional, Sequence, TextIO
 
+from .bag_replay import replay, ReplayError, terminal_progress
+from .bagtools import make_bundled_bags
 from .core import (BearingModel, ConfigError, InputError, load_config, LoadCase,
                    parse_overrides, SolveResult, SolverOptions)
+from .monitor import MonitorSettings
 
 EXIT_OK, EXIT_NOT_CONVERGED, EXIT_BAD_INPUT = 0, 1, 2
 CASE_COLUMNS = ('fx', 'fy', 'fz', 'mx', 'my', 'tilt_x', 'tilt_y')
@@ -92,14 +95,7 @@ def build_parser() -> argparse.ArgumentParser:
         description='Solve one load case. Forces in N, moments in N m, tilts in rad. A tilt '
                     'given is prescribed (misalignment) and its moment becomes a reaction '
                     'output; a tilt not given is free and the moment is applied.')
-    for name, unit in (('fx', 'N'), ('fy', 'N'), ('fz', 'N'), ('mx', 'N m'), ('my', 'N m')):
-        solve.add_argument(f'--{name}', type=_finite_float, default=0.0,
-                           metavar='N' if unit == 'N' else 'NM',
-                           help=f'{name.upper()} on the inner ring [{unit}] (default 0)')
-    solve.add_argument('--tilt-x', type=_finite_float, metavar='RAD',
-                       help='prescribed tilt about x [rad] (Mx becomes a reaction)')
-    solve.add_argument('--tilt-y', type=_finite_float, metavar='RAD',
-                       help='prescribed tilt about y [rad] (My becomes a reaction)')
+    _add_load_options(solve)
     _add_model_options(solve)
     solve.add_argument('--json', action='store_true', help='print one JSON object (SI)')
     solve.add_argument('--slices', action='store_true',
@@ -119,7 +115,91 @@ def build_parser() -> argparse.ArgumentParser:
     batch.add_argument('--keep-going', action='store_true',
                        help='write an error record for a bad row and go on (exit code 2 still '
                             'reports the bad rows)')
+    replay = sub.add_parser(
+        'replay', help='solve every wrench of a rosbag2 file into an output bag',
+        description='Read INPUT_BAG (mcap or sqlite3) with rosbags (no ROS needed), solve the '
+                    'bearing for every wrench and write OUTPUT_BAG: the input topics unchanged '
+                    "plus the live node's outputs (roller_loads/inner|outer|flange, "
+                    'contact_pressure, /diagnostics). The output appears only when complete.')
+    replay.add_argument('input', type=Path, metavar='INPUT_BAG')
+    replay.add_argument('-o', '--output', type=Path, required=True, metavar='OUTPUT_BAG')
+    replay.add_argument('--wrench-topic', default='/shaft/wrench',
+                        help='geometry_msgs/WrenchStamped topic (default %(default)s)')
+    replay.add_argument('--misalignment-topic', default='/shaft/misalignment',
+                        help='geometry_msgs/Vector3Stamped topic (default %(default)s)')
+    replay.add_argument('--namespace', default='', help='namespace of the output topics')
+    replay.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
+    replay.add_argument('--overwrite', action='store_true', help='replace an existing output')
+    replay.add_argument('--partial', action='store_true',
+                        help='on a read error keep what was solved as OUTPUT_BAG.partial')
+    _add_monitor_options(replay, max_solve_time=5.0)
+    _add_model_options(replay)
+
+    bags = sub.add_parser('make-bags', help='(re)write the bundled sample bags',
+                          description='Write bags/paper_axial_sweep and '
+                                      'bags/paper_misalignment_sweep (deterministic).')
+    bags.add_argument('--output-dir', type=Path, default=Path('bags'))
+    bags.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
+
+    play = sub.add_parser('play', help="publish a bag's wrench and misalignment over DDS",
+                          description='Publish the wrench and misalignment topics of BAG with '
+                                      'the recorded timing (loopback DDS as set in the '
+                                      'environment).')
+    play.add_argument('bag', type=Path, metavar='BAG')
+    play.add_argument('--rate', type=_finite_float, default=1.0,
+                      help='playback speed factor (default 1)')
+    play.add_argument('--loop', action='store_true', help='play again and again')
+    play.add_argument('--topics', nargs='+', default=['/shaft/wrench', '/shaft/misalignment'])
+    play.add_argument('--wait-for-subscribers', type=_finite_float, default=2.0, metavar='S',
+                      help='wait up to S seconds for a subscriber on every topic')
+
+    plot = sub.add_parser(
+        'plot', help='PNG plots of a load case or of a replayed bag',
+        description='Without --bag: solve the load case given (same options as solve) and '
+                    'write load_vs_azimuth.png, load_zone_polar.png, roller_load_profile.png. '
+                    'With --bag OUTPUT_BAG (from tdirb replay): write <bag>_time_series.png.')
+    plot.add_argument('-o', '--output-dir', type=Path, required=True)
+    plot.add_argument('--bag', type=Path, help='a bag written by tdirb replay')
+    plot.add_argument('--namespace', default='', help='output namespace used by the replay')
+    _add_load_options(plot)
+    _add_model_options(plot)
     return parser
+
+
+def _add_load_options(p: argparse.ArgumentParser) -> None:
+    for name, unit in (('fx', 'N'), ('fy', 'N'), ('fz', 'N'), ('mx', 'N m'), ('my', 'N m')):
+        p.add_argument(f'--{name}', type=_finite_float, default=0.0,
+                       metavar='N' if unit == 'N' else 'NM',
+                       help=f'{name.upper()} on the inner ring [{unit}] (default 0)')
+    p.add_argument('--tilt-x', type=_finite_float, metavar='RAD',
+                   help='prescribed tilt about x [rad] (Mx becomes a reaction)')
+    p.add_argument('--tilt-y', type=_finite_float, metavar='RAD',
+                   help='prescribed tilt about y [rad] (My becomes a reaction)')
+
+
+def _add_monitor_options(p: argparse.ArgumentParser, max_solve_time: float) -> None:
+    d = MonitorSettings()
+    p.add_argument('--tilt-source', choices=('auto', 'misalignment', 'wrench'),
+                   default=d.tilt_source,
+                   help='auto: a misalignment within --sync-tolerance prescribes the tilts, '
+                        'else tilts free (default); misalignment: always; wrench: never')
+    p.add_argument('--sync-tolerance', type=_finite_float, default=d.sync_tolerance,
+                   metavar='S', help='pairing window [s] (default %(default)s)')
+    p.add_argument('--misalignment-timeout', type=_finite_float,
+                   default=d.misalignment_timeout, metavar='S',
+                   help='misalignment older than this is stale [s] (default %(default)s)')
+    p.add_argument('--max-solve-time', type=_finite_float, default=max_solve_time,
+                   metavar='S', help='time budget of one solve [s] (default %(default)s)')
+
+
+def _monitor_settings(args) -> MonitorSettings:
+    try:
+        return MonitorSettings(tilt_source=args.tilt_source, sync_tolerance=args.sync_tolerance,
+                               misalignment_timeout=args.misalignment_timeout,
+                               max_solve_time=args.max_solve_time,
+                               max_iterations=args.max_iterations)
+    except ValueError as err:
+        raise UsageError(str(err)) from err
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
@@ -130,13 +210,26 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except SystemExit as stop:           # argparse already printed one line of usage error
         return EXIT_OK if stop.code == 0 else EXIT_BAD_INPUT
     try:
+        if args.command == 'make-bags':
+            for path in make_bundled_bags(args.output_dir, args.storage):
+                print(f'wrote {path}')
+            return EXIT_OK
+        if args.command == 'play':
+            return _run_play(args)
         model = _model(args)
         if args.command == 'solve':
             return _run_solve(model, args)
+        if args.command == 'replay':
+            return _run_replay(model, args)
+        if args.command == 'plot':
+            return _run_plot(model, args)
         return _run_batch(model, args)
-    except (UsageError, ConfigError, InputError) as err:
+    except (UsageError, ConfigError, InputError, ReplayError) as err:
         print(f'tdirb {args.command}: error: {err}', file=sys.stderr)
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print(f'tdirb {args.command}: interrupted', file=sys.stderr)
+        return 130
 
 
 def _model(args) -> BearingModel:
@@ -144,10 +237,14 @@ def _model(args) -> BearingModel:
 
 
 # --------------------------------------------------------------------------- solve
-def _run_solve(model: BearingModel, args) -> int:
+def _solve_args(model: BearingModel, args) -> SolveResult:
     case = LoadCase.from_components(args.fx, args.fy, args.fz, args.mx, args.my,
                                     tilt_x=args.tilt_x, tilt_y=args.tilt_y)
-    result = model.solve(case, options=SolverOptions(max_iterations=args.max_iterations))
+    return model.solve(case, options=SolverOptions(max_iterations=args.max_iterations))
+
+
+def _run_solve(model: BearingModel, args) -> int:
+    result = _solve_args(model, args)
     if args.json:
         json.dump(result.to_dict(slices=args.slices), sys.stdout)
         sys.stdout.write('\n')
@@ -190,6 +287,64 @@ def format_table(result: SolveResult) -> str:
                          f'{result.max_pressure[i, j] / 1e6:6.0f}')
         lines.append(f'{j:3d} {math.degrees(psi):8.1f} |  {cells[0]} |  {cells[1]}')
     return '\n'.join(lines) + '\n'
+
+
+# --------------------------------------------------------------------------- replay, play, plot
+def _run_replay(model: BearingModel, args) -> int:
+    settings = _monitor_settings(args)
+    progress = None
+    if sys.stderr.isatty():
+        try:
+            from rosbags.rosbag2 import Reader
+            with Reader(args.input) as reader:
+                total = sum(c.msgcount for c in reader.connections
+                            if c.topic == args.wrench_topic)
+            progress = terminal_progress(total)
+        except Exception:          # the replay itself reports an unreadable bag
+            progress = None
+    summary = replay(args.input, args.output, model, settings, wrench_topic=args.wrench_topic,
+                     misalignment_topic=args.misalignment_topic, namespace=args.namespace,
+                     storage=args.storage, overwrite=args.overwrite, partial=args.partial,
+                     progress=progress)
+    if progress:
+        sys.stderr.write('\n')
+    print(f'tdirb replay: {summary.line()} -> {args.output}', file=sys.stderr)
+    return EXIT_OK if summary.failed == 0 else EXIT_NOT_CONVERGED
+
+
+def _run_play(args) -> int:
+    from .play import play                 # rclpy is imported only for this command
+    try:
+        play(args.bag, args.topics, rate=args.rate, loop=args.loop,
+             wait_for_subscribers=args.wait_for_subscribers,
+             log=lambda text: print(text, file=sys.stderr))
+    except (ValueError, OSError) as err:
+        raise UsageError(str(err)) from err
+    return EXIT_OK
+
+
+def _run_plot(model: BearingModel, args) -> int:
+    from .plots import plot_bag, plot_solve    # matplotlib only for this command
+    if args.bag is not None:
+        try:
+            paths = plot_bag(args.bag, args.output_dir, args.namespace)
+        except (ValueError, OSError) as err:
+            raise UsageError(str(err)) from err
+        converged = True
+    else:
+        result = _solve_args(model, args)
+        paths = plot_solve(result, args.output_dir, title=_case_title(args))
+        converged = result.converged
+    for path in paths:
+        print(f'wrote {path}')
+    return EXIT_OK if converged else EXIT_NOT_CONVERGED
+
+
+def _case_title(args) -> str:
+    given = (('tilt_x', args.tilt_x), ('tilt_y', args.tilt_y))
+    tilts = ', '.join(f'{n} {v * 1e3:g} mrad' for n, v in given if v is not None)
+    return (f'Fx {args.fx / 1e3:g} kN, Fy {args.fy / 1e3:g} kN, Fz {args.fz / 1e3:g} kN'
+            + (f', {tilts} prescribed' if tilts else ''))
 
 
 # --------------------------------------------------------------------------- batch

@@ -55,6 +55,8 @@ MAX_ABS_DISPLACEMENT = (0.01, 0.01, 0.01, 0.1, 0.1)
 FAST_ITERATIONS_WARM = 12
 FAST_ITERATIONS_COLD = 0
 FAST_LIMITS = 8.0 * np.array([0.05, 0.05, 0.05, 5e-4, 5e-4])
+# Halvings of a fast-path step whose ring residual grew.
+FAST_HALVINGS = 3
 # Smallest per-roller step allowed in the fast path, mm (the spec's inner step limit).
 FAST_ROLLER_REACH = 0.02
 # Ring residual (scaled) below which rollers frozen at the slicing limit stay frozen.
@@ -548,11 +550,20 @@ class BearingModel:
             reach = np.maximum(np.abs(du[:, :2]).max(axis=1), FAST_ROLLER_REACH)
             d_w *= np.minimum(1.0, reach / np.maximum(np.abs(d_w[:, :2]).max(axis=1),
                                                       1e-300))[:, None]
-            delta = delta + step
-            if not limited:
-                delta[~free] = target[~free]                  # exactly, not up to rounding
-            w = w + d_w
-            ev = self._evaluate(self._all, self._u(delta) - w, w)
+            # Backtrack the joint step while the ring residual grows (a roller entering or
+            # leaving contact at the edge of the load zone makes the full step overshoot).
+            for halving in range(FAST_HALVINGS + 1):
+                alpha = 0.5 ** halving
+                delta_try = delta + alpha * step
+                if not limited and halving == 0:
+                    delta_try[~free] = target[~free]          # exactly, not up to rounding
+                w_try = w + alpha * d_w
+                ev_try = self._evaluate(self._all, self._u(delta_try) - w_try, w_try)
+                err_try = float(np.max(np.abs((loads + self._ring_force(ev_try))[free])
+                                       / scale[free])) if n_free else 0.0
+                if err_try <= err or halving == FAST_HALVINGS:
+                    break
+            delta, w, ev = delta_try, w_try, ev_try
         return delta, w, 'fast_failed', it, it, err
 
     def _newton(self, loads, free, delta, w, opts: SolverOptions, t0, persist_freeze=0.0):
