@@ -34,7 +34,7 @@ from typing import Callable, Optional
 import numpy as np
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
 from rosbags.interfaces import QosTime
-from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.serde import SerdeError
 from rosbags.typesys import get_typestore, Stores
 
@@ -131,37 +131,43 @@ def replay(input_bag: Path, output_bag: Path, model: BearingModel,
         raise ReplayError(f'output {output_bag} exists (use --overwrite to replace it)')
     if not output_bag.parent.resolve().is_dir():
         raise ReplayError(f'output directory {output_bag.parent} does not exist')
+    summary = ReplaySummary()
+    t0 = time.perf_counter()
+    try:
+        reader = Reader(input_bag)
+        reader.open()
+    except Exception as err:      # rosbags raises ReaderError, but also raw OverflowError etc.
+        raise ReplayError(f'{input_bag}: cannot open bag: {type(err).__name__}: {err}') \
+            from err
     # rosbags names the storage file after the bag directory, so the bag is written under its
     # final name inside a hidden temporary directory beside the target, then moved out.
     tmp_parent = output_bag.parent / f'.{output_bag.name}.tmp-{os.getpid()}'
     shutil.rmtree(tmp_parent, ignore_errors=True)
     tmp_parent.mkdir()
     tmp = tmp_parent / output_bag.name
-    summary = ReplaySummary()
-    t0 = time.perf_counter()
-    try:
-        reader = Reader(input_bag)
-        reader.open()
-    except (ReaderError, FileNotFoundError, OSError, ValueError) as err:
-        raise ReplayError(f'{input_bag}: cannot open bag: {err}') from err
     try:
         _check_topics(reader, input_bag, wrench_topic, misalignment_topic)
         with Writer(tmp, version=9, storage_plugin=STORAGES[storage]) as writer:
-            _run(reader, writer, model, settings, summary, input_bag, wrench_topic,
-                 misalignment_topic, namespace, progress)
+            read_error = _run(reader, writer, model, settings, summary, wrench_topic,
+                              misalignment_topic, namespace, progress)
     except BaseException as err:
         reader.close()
-        if partial and tmp.exists() and summary.read:
-            target = output_bag.with_name(output_bag.name + '.partial')
-            shutil.rmtree(target, ignore_errors=True)
-            os.replace(tmp, target)
         shutil.rmtree(tmp_parent, ignore_errors=True)
         if isinstance(err, (ReplayError, KeyboardInterrupt)):
             raise
-        if isinstance(err, WriterError):
-            raise ReplayError(f'{output_bag}: cannot write: {err}') from err
+        raise ReplayError(f'{output_bag}: cannot write: {type(err).__name__}: {err}') from err
+    if read_error is not None:
+        # The writer closed normally, so what was solved is a valid bag.
+        reader.close()
+        kept = ''
+        if partial and summary.read:
+            target = output_bag.with_name(output_bag.name + '.partial')
+            shutil.rmtree(target, ignore_errors=True)
+            os.replace(tmp, target)
+            kept = f'; kept what was solved as {target}'
+        shutil.rmtree(tmp_parent, ignore_errors=True)
         raise ReplayError(f'{input_bag}: unreadable after {summary.read} wrench messages '
-                          f'({type(err).__name__}: {err})') from err
+                          f'({type(read_error).__name__}: {read_error}){kept}')
     reader.close()
     _move_into_place(tmp, output_bag)
     shutil.rmtree(tmp_parent, ignore_errors=True)
@@ -184,8 +190,9 @@ def _check_topics(reader, input_bag, wrench_topic, misalignment_topic):
         raise ReplayError(f'{input_bag}: {wrench_topic} has no messages')
 
 
-def _run(reader, writer, model, settings, summary, input_bag, wrench_topic,
-         misalignment_topic, namespace, progress):
+def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_topic,
+         namespace, progress):
+    """Copy and solve; return None, or the exception that stopped the reading of the bag."""
     copies = {}
     for conn in reader.connections:
         copies[conn.id] = writer.add_connection(
@@ -218,7 +225,15 @@ def _run(reader, writer, model, settings, summary, input_bag, wrench_topic,
             writer.write(diag, t_log, TYPESTORE.serialize_cdr(_diagnostics_msg(outcome),
                                                               DIAGNOSTICS_TYPE))
 
-    for conn, t_log, raw in reader.messages():
+    messages = reader.messages()
+    while True:
+        try:
+            conn, t_log, raw = next(messages)
+        except StopIteration:
+            break
+        except Exception as err:       # damaged storage: stop reading, keep what was solved
+            emit(float('inf'), flush=True)
+            return err
         writer.write(copies[conn.id], t_log, raw)
         summary.copied += 1
         now_s = t_log * 1e-9           # the bag's clock stands in for wall time
@@ -242,6 +257,7 @@ def _run(reader, writer, model, settings, summary, input_bag, wrench_topic,
                 pass
         emit(now_s)
     emit(float('inf'), flush=True)
+    return None
 
 
 def _move_into_place(tmp: Path, target: Path) -> None:

@@ -27,11 +27,14 @@ import time
 from typing import Optional, Sequence
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import Reader
 
+# Time the publisher stays up after the last message (best-effort subscribers send no acks).
+LINGER_S = 0.5
 RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST)
 
@@ -76,6 +79,10 @@ def play(bag: Path, topics: Sequence[str], rate: float = 1.0, loop: bool = False
                     published += 1
                 if not loop:
                     break
+            # Let the last messages reach the subscribers before the participant goes away.
+            for pub in pubs.values():
+                pub.wait_for_all_acked(Duration(seconds=1.0))
+            time.sleep(LINGER_S)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         finally:

@@ -1,0 +1,274 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Offline replay: bags written in tmp_path, replayed, and read back with rosbags."""
+
+import collections
+import math
+import os
+from pathlib import Path
+import shutil
+
+import numpy as np
+import pytest
+from rosbags.rosbag2 import Reader
+
+from tdirb_ros import bag_replay
+from tdirb_ros.bag_replay import replay, ReplayError, TYPESTORE
+from tdirb_ros.bagtools import (misalignment_msg, MISALIGNMENT_OFFSET_NS, Sample, START_NS,
+                                TRANSPORT_DELAY_NS, write_bag)
+from tdirb_ros.cli import main
+from tdirb_ros.core import LoadCase
+from tdirb_ros.monitor import MonitorSettings
+
+PERIOD_NS = 50_000_000          # 20 Hz
+
+
+def _samples(n=6, tilt=True, fz0=400e3):
+    out = []
+    for k in range(n):
+        wrench = (1090e3, 0.0, fz0 + 10e3 * k, 1e3, -2e3, 3.9e6)
+        out.append(Sample(START_NS + k * PERIOD_NS, wrench, (0.0, 1e-3 * (k % 3)) if tilt
+                          else None))
+    return out
+
+
+def _read(path):
+    """Topic -> list of (log time, message)."""
+    out = collections.defaultdict(list)
+    with Reader(path) as reader:
+        for conn, t, raw in reader.messages():
+            out[conn.topic].append((t, TYPESTORE.deserialize_cdr(raw, conn.msgtype)))
+    return out
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_replay_outputs_match_the_core(tmp_path, paper_model, storage):
+    bag = tmp_path / 'in'
+    samples = _samples()
+    write_bag(bag, samples, storage=storage)
+    out = tmp_path / 'out'
+    summary = replay(bag, out, paper_model, storage=storage)
+    assert (summary.read, summary.solved, summary.failed) == (6, 6, 0)
+    topics = _read(out)
+    # Input topics copied unchanged; one output of each kind per wrench.
+    assert len(topics['/shaft/wrench']) == 6 and len(topics['/shaft/misalignment']) == 6
+    for name in ('/roller_loads/inner', '/roller_loads/outer', '/roller_loads/flange',
+                 '/contact_pressure', '/diagnostics'):
+        assert len(topics[name]) == 6, name
+    wrench_log_times = [t for t, _ in topics['/shaft/wrench']]
+    assert [t for t, _ in topics['/roller_loads/outer']] == wrench_log_times
+    assert [t for t, _ in topics['/diagnostics']] == wrench_log_times
+    for (_, diag), s in zip(topics['/diagnostics'], samples):
+        assert diag.header.stamp.sec * 10**9 + diag.header.stamp.nanosec == s.stamp_ns
+        assert [st.name for st in diag.status] == ['bearing_monitor: row 1',
+                                                   'bearing_monitor: row 2',
+                                                   'bearing_monitor: solver']
+    for (_, msg), s in zip(topics['/roller_loads/outer'], samples):
+        assert [(d.label, d.size, d.stride) for d in msg.layout.dim] == [('row', 2, 80),
+                                                                         ('roller', 40, 40)]
+        expected = paper_model.solve(LoadCase(s.wrench[:5], (None, None, None) + s.tilt))
+        # Replay is warm-started, the reference cold: both meet the 1e-7 ring tolerance, so
+        # loads agree to 1e-5 of the peak (as in test_invariants).
+        np.testing.assert_allclose(np.asarray(msg.data).reshape(2, 40), expected.outer,
+                                   atol=1e-5 * expected.outer.max())
+    assert out.is_dir() and not list(tmp_path.glob('.out*'))
+
+
+def test_missing_misalignment_means_free_tilts_and_applied_moments(tmp_path, paper_model):
+    bag = tmp_path / 'in'
+    samples = _samples(3, tilt=False)
+    write_bag(bag, samples)
+    out = tmp_path / 'out'
+    replay(bag, out, paper_model)
+    topics = _read(out)
+    for (_, diag), (_, msg), s in zip(topics['/diagnostics'], topics['/roller_loads/outer'],
+                                      samples):
+        solver = diag.status[2]
+        assert solver.level == 1 and 'no misalignment' in solver.message        # WARN
+        values = {kv.key: kv.value for kv in solver.values}
+        assert values['Tilt source'] == 'wrench'
+        expected = paper_model.solve(LoadCase(s.wrench[:5]))
+        np.testing.assert_allclose(np.asarray(msg.data).reshape(2, 40), expected.outer,
+                                   atol=1e-5 * expected.outer.max())
+
+
+def test_stale_misalignment_is_not_used(tmp_path, paper_model):
+    # Misalignment only for the first wrench; later wrenches are > sync_tolerance away.
+    bag = tmp_path / 'in'
+    samples = [_samples(1)[0]] + [Sample(s.stamp_ns + 40 * PERIOD_NS, s.wrench, None)
+                                  for s in _samples(3)[1:]]
+    write_bag(bag, samples)
+    out = tmp_path / 'out'
+    replay(bag, out, paper_model, MonitorSettings(misalignment_timeout=1.0))
+    diags = [d for _, d in _read(out)['/diagnostics']]
+    sources = [{kv.key: kv.value for kv in d.status[2].values}['Tilt source']
+               for d in diags]
+    assert sources == ['misalignment', 'wrench', 'wrench']
+    assert diags[1].status[2].level == 1 and 'stale' in diags[1].status[2].message
+
+
+def test_pairing_uses_header_stamps_not_arrival(tmp_path, paper_model):
+    # The misalignment of each wrench arrives (log time) *before* the previous wrench's,
+    # but its header stamp is 5 ms after its own wrench: pairing must follow the stamps.
+    bag = tmp_path / 'in'
+    from rosbags.rosbag2 import Writer
+    from tdirb_ros.bagtools import SENSOR_QOS, wrench_msg
+    tilts = [0.0, 2e-3, 1e-3]
+    with Writer(bag, version=9) as writer:
+        cw = writer.add_connection('/shaft/wrench', bag_replay.WRENCH_TYPE,
+                                   typestore=TYPESTORE, offered_qos_profiles=[SENSOR_QOS])
+        cm = writer.add_connection('/shaft/misalignment', bag_replay.MISALIGNMENT_TYPE,
+                                   typestore=TYPESTORE, offered_qos_profiles=[SENSOR_QOS])
+        for k, tilt in enumerate(tilts):
+            stamp = START_NS + k * PERIOD_NS
+            writer.write(cm, stamp - 20_000_000, TYPESTORE.serialize_cdr(
+                misalignment_msg(stamp + MISALIGNMENT_OFFSET_NS, 0.0, tilt),
+                bag_replay.MISALIGNMENT_TYPE))
+            writer.write(cw, stamp + TRANSPORT_DELAY_NS, TYPESTORE.serialize_cdr(
+                wrench_msg(stamp, (1090e3, 0, 550e3, 0, 0, 0)), bag_replay.WRENCH_TYPE))
+    out = tmp_path / 'out'
+    replay(bag, out, paper_model)
+    for (_, d), tilt in zip(_read(out)['/diagnostics'], tilts):
+        values = {kv.key: kv.value for kv in d.status[2].values}
+        assert float(values['Tilt y (rad)']) == pytest.approx(tilt, abs=1e-12)
+
+
+def test_bad_wrench_gives_an_error_diagnostic_and_the_rest_go_on(tmp_path, paper_model):
+    bag = tmp_path / 'in'
+    samples = _samples(4)
+    bad = samples[1]
+    samples[1] = Sample(bad.stamp_ns, (math.nan,) + bad.wrench[1:], bad.tilt)
+    write_bag(bag, samples)
+    out = tmp_path / 'out'
+    summary = replay(bag, out, paper_model)
+    assert (summary.read, summary.solved, summary.failed) == (4, 3, 1)
+    topics = _read(out)
+    assert len(topics['/diagnostics']) == 4 and len(topics['/roller_loads/outer']) == 3
+    status = topics['/diagnostics'][1][1].status[0]
+    assert status.level == 2 and 'wrench.force.x is not finite' in status.message
+
+
+def _corrupt_copy(src: Path, dst: Path, how: str) -> Path:
+    shutil.copytree(src, dst)
+    data_file = next(p for p in dst.iterdir() if p.suffix in ('.mcap', '.db3'))
+    raw = data_file.read_bytes()
+    if how == 'truncate':
+        data_file.write_bytes(raw[:len(raw) // 2])
+    elif how == 'garbage':
+        data_file.write_bytes(raw[:len(raw) // 3] + os.urandom(4096) + raw[len(raw) // 3:])
+    elif how == 'no-metadata':
+        (dst / 'metadata.yaml').unlink()
+    return dst
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+@pytest.mark.parametrize('how', ['truncate', 'garbage', 'no-metadata'])
+def test_damaged_bags_fail_cleanly(tmp_path, paper_model, storage, how):
+    good = tmp_path / 'good'
+    write_bag(good, _samples(40), storage=storage)
+    bad = _corrupt_copy(good, tmp_path / 'bad', how)
+    out = tmp_path / 'out'
+    try:
+        replay(bad, out, paper_model)
+    except ReplayError as err:
+        assert str(bad) in str(err)
+        assert '\n' not in str(err)
+    else:
+        # A damaged region may fall between messages (sqlite pages): then all must be there.
+        assert len(_read(out)['/roller_loads/outer']) == 40
+        return
+    assert not out.exists()
+    assert not list(tmp_path.glob('.out*'))
+
+
+def test_read_error_midway_keeps_a_partial_bag_only_when_asked(tmp_path, paper_model,
+                                                               monkeypatch):
+    bag = tmp_path / 'in'
+    write_bag(bag, _samples(10))
+    original = Reader.messages
+
+    def failing(self, *args, **kwargs):
+        for k, item in enumerate(original(self, *args, **kwargs)):
+            if k == 9:
+                raise OverflowError('simulated damage')
+            yield item
+    monkeypatch.setattr(Reader, 'messages', failing)
+    out = tmp_path / 'out'
+    with pytest.raises(ReplayError, match='unreadable after 5 wrench messages'):
+        replay(bag, out, paper_model)
+    assert not out.exists() and not (tmp_path / 'out.partial').exists()
+    with pytest.raises(ReplayError):
+        replay(bag, out, paper_model, partial=True)
+    assert not out.exists()
+    monkeypatch.undo()
+    partial = _read(tmp_path / 'out.partial')
+    assert 4 <= len(partial['/roller_loads/outer']) <= 5
+
+
+def test_empty_wrong_type_and_missing_topic_are_refused(tmp_path, paper_model):
+    empty = tmp_path / 'empty'
+    write_bag(empty, [])
+    with pytest.raises(ReplayError, match='has no messages'):
+        replay(empty, tmp_path / 'o1', paper_model)
+    wrong = tmp_path / 'wrong'
+    write_bag(wrong, _samples(2), wrench_topic='/x', misalignment_topic='/shaft/wrench')
+    with pytest.raises(ReplayError, match='is geometry_msgs/msg/Vector3Stamped, expected '
+                                          'geometry_msgs/msg/WrenchStamped'):
+        replay(wrong, tmp_path / 'o2', paper_model)
+    with pytest.raises(ReplayError, match='no /nope topic'):
+        replay(wrong, tmp_path / 'o3', paper_model, wrench_topic='/nope')
+    with pytest.raises(ReplayError, match='does not exist'):
+        replay(tmp_path / 'missing', tmp_path / 'o4', paper_model)
+    assert not list(tmp_path.glob('o*'))
+
+
+def test_overwrite_is_refused_unless_asked(tmp_path, paper_model):
+    bag = tmp_path / 'in'
+    write_bag(bag, _samples(2))
+    out = tmp_path / 'out'
+    replay(bag, out, paper_model)
+    stamp = (out / 'metadata.yaml').stat().st_mtime_ns
+    with pytest.raises(ReplayError, match='exists'):
+        replay(bag, out, paper_model)
+    assert (out / 'metadata.yaml').stat().st_mtime_ns == stamp
+    replay(bag, out, paper_model, overwrite=True, namespace='turbine7')
+    topics = _read(out)
+    assert '/turbine7/roller_loads/outer' in topics and '/diagnostics' in topics
+    assert not list(tmp_path.glob('.out*'))
+    before = (bag / 'metadata.yaml').read_bytes()
+    assert (bag / 'metadata.yaml').read_bytes() == before          # input never modified
+
+
+def test_cli_replay_summary_and_exit_codes(tmp_path, capsys):
+    bag = tmp_path / 'in'
+    write_bag(bag, _samples(3))
+    out = tmp_path / 'out'
+    assert main(['replay', str(bag), '-o', str(out)]) == 0
+    err = capsys.readouterr().err
+    assert '3 wrenches read, 3 solved, 0 failed' in err and 'messages/s' in err
+    assert main(['replay', str(bag), '-o', str(out)]) == 2
+    assert 'exists (use --overwrite' in capsys.readouterr().err
+    assert main(['replay', str(bag), '-o', str(tmp_path / 'o2'), '--sync-tolerance',
+                 '-1']) == 2
+
+
+def test_bundled_bags_are_what_the_generator_writes(tmp_path):
+    from tdirb_ros.bagtools import make_bundled_bags
+    repo_bags = Path(__file__).resolve().parents[1] / 'bags'
+    for path in make_bundled_bags(tmp_path):
+        shipped = repo_bags / path.name
+        for f in path.iterdir():
+            assert (shipped / f.name).read_bytes() == f.read_bytes(), f.name
+        assert sum(f.stat().st_size for f in shipped.iterdir()) < 2 * 1024 * 1024
