@@ -53,6 +53,9 @@ _INFINITE = QosTime(sec=0x7FFFFFFF, nsec=0xFFFFFFFF)   # rosbag2's "infinite" du
 OUTPUT_QOS = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE,
                  _INFINITE, _INFINITE, QosLiveliness.AUTOMATIC, _INFINITE, False)
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+# Offline, accuracy beats latency: a solve may take this long [s] before it counts as failed
+# (the live node's default is MonitorSettings.max_solve_time = 0.05 s).
+OFFLINE_MAX_SOLVE_TIME = 5.0
 
 
 class ReplayError(Exception):
@@ -119,7 +122,7 @@ def replay(input_bag: Path, output_bag: Path, model: BearingModel,
     Raises :class:`ReplayError` with a one-line reason; then no output exists under the
     target name (with ``partial``, what was solved is kept as ``<output>.partial``).
     """
-    settings = settings or MonitorSettings()
+    settings = settings or MonitorSettings(max_solve_time=OFFLINE_MAX_SOLVE_TIME)
     input_bag, output_bag = Path(input_bag), Path(output_bag)
     if storage not in STORAGES:
         raise ReplayError(f'--storage must be mcap or sqlite3, not {storage!r}')

@@ -87,6 +87,46 @@ def _profile(model, cases):
     return lines
 
 
+REPLAY_CHILD = """
+import json, resource, sys, time
+from tdirb_ros.bag_replay import replay
+from tdirb_ros.core import BearingModel
+s = replay(sys.argv[1], sys.argv[2], BearingModel())
+print(json.dumps({'read': s.read, 'solved': s.solved, 'failed': s.failed,
+                  'elapsed': s.elapsed,
+                  'maxrss_mb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+
+def _replay_section():
+    """Replay throughput and peak memory, each replay in a fresh process."""
+    import json
+    import subprocess
+    import tempfile
+    from .bagtools import paper_axial_sweep, write_bag
+    lines = ['', '## Offline replay (`tdirb replay`, one process per run, mcap)', '',
+             '| input | wrenches | solved | failed | time s | wrench messages/s | peak RSS MB |',
+             '|---|---|---|---|---|---|---|']
+    bundled = Path(__file__).resolve().parents[1] / 'bags' / 'paper_axial_sweep'
+    with tempfile.TemporaryDirectory() as tmp:
+        big = Path(tmp) / 'long_axial_sweep'
+        # 10 000 wrenches + 10 000 misalignments at 20 Hz (500 s), case (a)-type loads.
+        write_bag(big, paper_axial_sweep(seconds_per_step=500.0 / 22))
+        for label, bag in (('bags/paper_axial_sweep (bundled)', bundled),
+                           ('generated 20 000-message case (a) bag', big)):
+            out = Path(tmp) / f'out_{bag.name}'
+            done = subprocess.run([sys.executable, '-c', REPLAY_CHILD, str(bag), str(out)],
+                                  capture_output=True, text=True, check=True)
+            r = json.loads(done.stdout.strip().splitlines()[-1])
+            lines.append(f'| {label} | {r["read"]} | {r["solved"]} | {r["failed"]} | '
+                         f'{r["elapsed"]:.1f} | {r["read"] / r["elapsed"]:.0f} | '
+                         f'{r["maxrss_mb"]:.0f} |')
+            print(lines[-1], file=sys.stderr)
+    lines += ['', 'Target (issue 3): >= 500 wrench messages/s for case (a)-type loads; memory '
+              'independent of bag length (compare the two peak RSS figures).', '']
+    return lines
+
+
 def main(argv=None) -> int:
     """Run the benchmarks and write the report."""
     parser = argparse.ArgumentParser(prog='python -m tdirb_ros.bench', description=__doc__)
@@ -137,6 +177,7 @@ def main(argv=None) -> int:
         'on a few rollers at the edge of the load zone, not full-bearing evaluations.',
         '',
     ]
+    lines += _replay_section()
     text = '\n'.join(lines)
     tmp = args.output.with_name(f'.{args.output.name}.partial')
     tmp.write_text(text)

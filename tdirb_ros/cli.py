@@ -31,7 +31,7 @@ import sys
 import tempfile
 from typing import Iterator, Optional, Sequence, TextIO
 
-from .bag_replay import replay, ReplayError, terminal_progress
+from .bag_replay import OFFLINE_MAX_SOLVE_TIME, replay, ReplayError, terminal_progress
 from .bagtools import make_bundled_bags
 from .core import (BearingModel, ConfigError, InputError, load_config, LoadCase,
                    parse_overrides, SolveResult, SolverOptions)
@@ -132,7 +132,7 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument('--overwrite', action='store_true', help='replace an existing output')
     replay.add_argument('--partial', action='store_true',
                         help='on a read error keep what was solved as OUTPUT_BAG.partial')
-    _add_monitor_options(replay, max_solve_time=5.0)
+    _add_monitor_options(replay, max_solve_time=OFFLINE_MAX_SOLVE_TIME)
     _add_model_options(replay)
 
     bags = sub.add_parser('make-bags', help='(re)write the bundled sample bags',
