@@ -27,6 +27,7 @@ setup(
     entry_points={
         'console_scripts': [
             'tdirb = tdirb_ros.cli:main',
+            'bearing_monitor = tdirb_ros.node:main',
         ],
     },
 )

@@ -129,10 +129,15 @@ class Pairer:
     """
     Pair wrenches with the misalignment sample nearest in header stamp (not arrival order).
 
-    A wrench is decided once a misalignment stamped later than ``stamp + sync_tolerance`` has
-    been seen (nothing nearer can come), or when ``max_pairing_wait`` of clock time has passed
-    since it arrived, or at :meth:`flush`. Memory is bounded: ``max_pending`` wrenches (older
-    ones are dropped and counted) and the misalignment samples of the last few seconds.
+    A wrench is decided as soon as a misalignment within ``sync_tolerance`` of its stamp has
+    arrived (the nearest of those received is used), or one stamped later than
+    ``stamp + sync_tolerance`` (nothing nearer can come), or when ``max_pairing_wait`` of clock
+    time has passed since it arrived, or at :meth:`flush`; with no misalignment received at all
+    (once one wrench has waited ``max_pairing_wait`` in vain) or with ``tilt_source=wrench`` at
+    once. So pairing adds no latency when the tilt sensor leads
+    the wrench, and at most its lag (bounded by ``max_pairing_wait``) when it trails. Memory is
+    bounded: ``max_pending`` wrenches (older ones are dropped and counted) and the misalignment
+    samples of the last few seconds.
     """
 
     def __init__(self, settings: MonitorSettings, max_pending: int = 64,
@@ -142,9 +147,11 @@ class Pairer:
         self.pending: Deque[Tuple[WrenchSample, float]] = deque()
         self.max_pending = max_pending
         self.dropped = 0
+        self.absent = False          # set once a wrench waited in vain for any misalignment
 
     def add_misalignment(self, sample: MisalignmentSample) -> None:
         """Store a misalignment sample (kept in stamp order)."""
+        self.absent = False
         if self.samples and sample.stamp_ns < self.samples[-1].stamp_ns:
             ordered = sorted([*self.samples, sample], key=lambda s: s.stamp_ns)
             self.samples = deque(ordered, maxlen=self.samples.maxlen)
@@ -163,14 +170,19 @@ class Pairer:
         tol_ns = int(self.settings.sync_tolerance * 1e9)
         while self.pending:
             wrench, arrived = self.pending[0]
-            newest = self.samples[-1].stamp_ns if self.samples else None
-            settled = (self.settings.tilt_source == 'wrench'
-                       or (newest is not None and newest > wrench.stamp_ns + tol_ns)
-                       or now - arrived >= self.settings.max_pairing_wait or flush)
+            nearest = self.nearest(wrench.stamp_ns)
+            waited = now - arrived >= self.settings.max_pairing_wait
+            settled = (self.settings.tilt_source == 'wrench' or waited or flush
+                       or (nearest is None and self.absent)
+                       or (nearest is not None
+                           and (abs(nearest.stamp_ns - wrench.stamp_ns) <= tol_ns
+                                or self.samples[-1].stamp_ns > wrench.stamp_ns + tol_ns)))
             if not settled:
                 return
+            if nearest is None and waited:
+                self.absent = True       # no tilt sensor: later wrenches need not wait
             self.pending.popleft()
-            yield wrench, self.nearest(wrench.stamp_ns)
+            yield wrench, nearest
             self._forget_before(wrench.stamp_ns - 2 * max(tol_ns, int(
                 self.settings.misalignment_timeout * 1e9)))
 

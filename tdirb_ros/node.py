@@ -1,0 +1,334 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+``bearing_monitor``, the live node.
+
+Shaft wrench + misalignment in; per-roller loads, contact pressure, a load-zone marker view
+and diagnostics out.
+
+Callbacks stay thin: the input callbacks convert and queue; a short timer pairs and solves the
+newest decided wrench (older decided ones are counted as dropped, never queued without bound);
+a 1 Hz timer reports STALE when no wrench came within ``input_timeout``. Pairing, tilt policy,
+solving and the diagnostics content are :mod:`tdirb_ros.monitor`, shared with the replay.
+"""
+
+from __future__ import annotations
+
+import array
+import math
+import sys
+import time
+from typing import List, Optional
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+import numpy as np
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                ParameterType, SetParametersResult)
+import rclpy
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+from rclpy.qos_overriding_options import QoSOverridingOptions
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from visualization_msgs.msg import Marker, MarkerArray
+
+from .core import BearingModel, ConfigError, load_config, parse_overrides
+from .core.config import PRESET_PATH
+from .messages import misalignment_sample, wrench_sample
+from .monitor import (ARRAY_TOPICS, DIAGNOSTICS_TOPIC, MonitorCore, MonitorSettings, Outcome,
+                      Pairer, roller_arrays, STALE, Status, TILT_SOURCES)
+
+RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                         history=HistoryPolicy.KEEP_LAST)
+# Inputs: sensor-data QoS (best effort, matches reliable publishers too), with a deeper queue
+# than the default 5 so that a burst is counted as dropped by the node, not lost in DDS.
+SENSOR_QOS = QoSProfile(depth=100, reliability=qos_profile_sensor_data.reliability,
+                        history=HistoryPolicy.KEEP_LAST,
+                        durability=qos_profile_sensor_data.durability)
+SOLVE_PERIOD = 0.001          # s: how often decided wrenches are looked for
+STALE_PERIOD = 1.0            # s: how often input staleness is checked
+
+# name: (default, description with unit, range or None)
+FLOAT_PARAMETERS = {
+    'sync_tolerance': (0.025, 'pairing window for wrench and misalignment stamps [s]',
+                       (0.0, 10.0)),
+    'misalignment_timeout': (0.5, 'a misalignment older than this is stale (WARN) [s]',
+                             (0.0, 3600.0)),
+    'max_pairing_wait': (0.1, 'longest a wrench waits for a misalignment sample [s]',
+                         (0.0, 10.0)),
+    'input_timeout': (2.0, 'no wrench for this long: diagnostics go STALE [s]', (0.1, 3600.0)),
+    'non_contact_warn_deg': (225.0, 'WARN above this non-contact arc per row [deg]',
+                             (0.0, 360.0)),
+    'pressure_warn_pa': (1.5e9, 'WARN above this max contact pressure [Pa] (our choice, set '
+                         "the supplier's limit)", (0.0, 1e11)),
+    'pressure_error_pa': (4.0e9, 'ERROR above this max contact pressure [Pa] (ISO 76 static '
+                          'limit for roller bearings)', (0.0, 1e11)),
+    'max_solve_time': (0.05, 'time budget of one solve [s]', (0.001, 60.0)),
+    'marker_rate': (5.0, 'load_zone MarkerArray rate [Hz] (0 = off)', (0.0, 100.0)),
+}
+
+
+class BearingMonitorNode(Node):
+    """The live bearing monitor (node name ``bearing_monitor``)."""
+
+    def __init__(self, **kwargs):
+        super().__init__('bearing_monitor', **kwargs)
+        self._declare_parameters()
+        path = self.get_parameter('bearing_config').value or str(PRESET_PATH)
+        overrides = [o for o in (self.get_parameter('model_overrides').value or []) if o.strip()]
+        try:
+            self.model = BearingModel(load_config(path, parse_overrides(overrides)))
+        except ConfigError as err:
+            raise InvalidParameterValueException('bearing_config/model_overrides', overrides,
+                                                 str(err)) from err
+        self.settings = self._settings_from(self._current())
+        self.core = MonitorCore(self.model, self.settings)
+        self.pairer = Pairer(self.settings)
+        self.received = 0
+        self.dropped = 0
+        self.last_wrench_wall: Optional[float] = None
+        self.last_marker_wall = 0.0
+        self.stale_reported = False
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        qos_opts = QoSOverridingOptions.with_default_policies()
+        self.pub_arrays = {name: self.create_publisher(Float64MultiArray, name, RELIABLE_10,
+                                                       qos_overriding_options=qos_opts)
+                           for name in ARRAY_TOPICS}
+        self.pub_slices = {}
+        if self.get_parameter('publish_slice_loads').value:
+            self.pub_slices = {name: self.create_publisher(Float64MultiArray,
+                                                           f'slice_loads/{name}', RELIABLE_10)
+                               for name in ('inner', 'outer')}
+        self.pub_markers = self.create_publisher(MarkerArray, 'load_zone', RELIABLE_10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, RELIABLE_10)
+        self.create_subscription(WrenchStamped, 'shaft/wrench', self._on_wrench, SENSOR_QOS,
+                                 qos_overriding_options=qos_opts)
+        self.create_subscription(Vector3Stamped, 'shaft/misalignment', self._on_misalignment,
+                                 SENSOR_QOS, qos_overriding_options=qos_opts)
+        self.create_timer(SOLVE_PERIOD, self._solve_ready)
+        self.create_timer(STALE_PERIOD, self._check_stale)
+        self.get_logger().info(
+            f'bearing_monitor ready: {self.model.config.name}, '
+            f'{self.model.geometry.n_rollers} rollers x 2 rows, tilt_source '
+            f'{self.settings.tilt_source}')
+
+    # ---------------------------------------------------------------- parameters
+    def _declare_parameters(self) -> None:
+        ro = {'read_only': True}
+        self.declare_parameter('bearing_config', '', ParameterDescriptor(
+            description='bearing YAML (SI keys); empty = the shipped paper preset', **ro))
+        self.declare_parameter('model_overrides', [''], ParameterDescriptor(
+            type=ParameterType.PARAMETER_STRING_ARRAY,
+            description="bearing keys overridden as 'KEY=VALUE' (SI)", **ro))
+        self.declare_parameter('tilt_source', 'auto', ParameterDescriptor(
+            description='auto | misalignment | wrench: where the tilts come from'))
+        for name, (default, text, rng) in FLOAT_PARAMETERS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(
+                description=text, floating_point_range=[FloatingPointRange(
+                    from_value=rng[0], to_value=rng[1], step=0.0)]))
+        self.declare_parameter('max_iterations', 60, ParameterDescriptor(
+            description='outer Newton iterations of one solve', integer_range=[IntegerRange(
+                from_value=1, to_value=1000, step=1)]))
+        self.declare_parameter('frame_id', '', ParameterDescriptor(
+            description="expected header.frame_id of the inputs ('' = any)"))
+        self.declare_parameter('hardware_id', 'tdirb', ParameterDescriptor(
+            description='hardware_id of the diagnostics'))
+        self.declare_parameter('marker_frame', 'bearing', ParameterDescriptor(
+            description='frame_id of the load_zone markers'))
+        self.declare_parameter('publish_slice_loads', False, ParameterDescriptor(
+            description='also publish slice_loads/inner|outer (row x roller x slice) [N]', **ro))
+
+    def _current(self):
+        names = ['tilt_source', 'frame_id', 'hardware_id', 'max_iterations',
+                 *FLOAT_PARAMETERS]
+        return {n: self.get_parameter(n).value for n in names}
+
+    def _settings_from(self, values) -> MonitorSettings:
+        return MonitorSettings(
+            tilt_source=values['tilt_source'], sync_tolerance=values['sync_tolerance'],
+            misalignment_timeout=values['misalignment_timeout'],
+            max_pairing_wait=values['max_pairing_wait'],
+            non_contact_warn_deg=values['non_contact_warn_deg'],
+            pressure_warn_pa=values['pressure_warn_pa'],
+            pressure_error_pa=values['pressure_error_pa'],
+            max_solve_time=values['max_solve_time'], max_iterations=values['max_iterations'],
+            frame_id=values['frame_id'], hardware_id=values['hardware_id'],
+            name=self.get_name())
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        values = self._current()
+        for p in params:
+            if p.name in values:
+                values[p.name] = p.value
+        if values['tilt_source'] not in TILT_SOURCES:
+            return SetParametersResult(successful=False, reason=f'tilt_source must be one of '
+                                       f'{", ".join(TILT_SOURCES)}')
+        try:
+            settings = self._settings_from(values)
+        except ValueError as err:
+            return SetParametersResult(successful=False, reason=str(err))
+        self.settings = settings
+        self.core.settings = settings
+        self.pairer.settings = settings
+        return SetParametersResult(successful=True)
+
+    # ---------------------------------------------------------------- inputs
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        self.received += 1
+        self.last_wrench_wall = time.monotonic()
+        self.stale_reported = False
+        before = self.pairer.dropped
+        self.pairer.add_wrench(wrench_sample(msg), time.monotonic())
+        self.dropped += self.pairer.dropped - before
+
+    def _on_misalignment(self, msg: Vector3Stamped) -> None:
+        sample = misalignment_sample(msg)
+        if sample.z_ignored != 0.0:
+            self.get_logger().warning('shaft/misalignment vector.z is not zero; it is ignored '
+                                      '(x, y = tilt about x, y)', throttle_duration_sec=5.0)
+        self.pairer.add_misalignment(sample)
+
+    # ---------------------------------------------------------------- solving
+    def _solve_ready(self) -> None:
+        try:
+            decided = list(self.pairer.ready(time.monotonic()))
+            if not decided:
+                return
+            # Solve the newest; the older decided ones are dropped (counted) - the node
+            # never builds an unbounded backlog when messages come faster than solves.
+            self.dropped += len(decided) - 1
+            wrench, misalignment = decided[-1]
+            outcome = self.core.process(wrench, misalignment)
+            self._publish(outcome)
+        except Exception as err:        # a callback must never kill the node
+            self.core.failed += 1
+            self.get_logger().error(f'unexpected error while solving: {err!r}',
+                                    throttle_duration_sec=5.0)
+
+    def _publish(self, outcome: Outcome) -> None:
+        result = outcome.result
+        if result is not None:
+            arrays, layout = roller_arrays(result)
+            for name, values in arrays.items():
+                self.pub_arrays[name].publish(_array_msg(values, layout))
+            if self.pub_slices:
+                z, n_s = result.slice_inner.shape[1:]
+                slice_layout = [('row', 2, 2 * z * n_s), ('roller', z, z * n_s),
+                                ('slice', n_s, n_s)]
+                self.pub_slices['inner'].publish(_array_msg(result.slice_inner, slice_layout))
+                self.pub_slices['outer'].publish(_array_msg(result.slice_outer, slice_layout))
+            self._maybe_markers(result)
+        for status in outcome.statuses:
+            if status.name.endswith(': solver'):
+                status.values.append(('Dropped', str(self.dropped)))
+                status.values.append(('Received', str(self.received)))
+        self.pub_diag.publish(_diagnostics_msg(outcome.statuses, outcome.wrench.stamp_ns,
+                                               outcome.wrench.frame_id))
+
+    def _maybe_markers(self, result) -> None:
+        rate = self.get_parameter('marker_rate').value
+        now = time.monotonic()
+        if rate <= 0.0 or now - self.last_marker_wall < 1.0 / rate:
+            return
+        self.last_marker_wall = now
+        g = self.model.geometry
+        frame = self.get_parameter('marker_frame').value
+        peak = max(float(result.outer.max()), 1e-9)
+        markers = MarkerArray()
+        for i in range(2):
+            z_m = (1 if i == 0 else -1) * g.z_row * 1e-3
+            for j, psi in enumerate(result.azimuth):
+                m = Marker()
+                m.header.frame_id = frame
+                m.header.stamp = self.get_clock().now().to_msg()
+                m.ns = f'row{i + 1}'
+                m.id = j
+                m.type = Marker.CYLINDER
+                m.action = Marker.ADD
+                m.pose.position.x = g.r_c * 1e-3 * math.cos(psi)
+                m.pose.position.y = g.r_c * 1e-3 * math.sin(psi)
+                m.pose.position.z = z_m
+                m.pose.orientation.w = 1.0
+                m.scale.x = m.scale.y = g.d_m * 1e-3
+                m.scale.z = g.l_we * 1e-3
+                share = float(result.outer[i, j]) / peak
+                m.color.r, m.color.g, m.color.b = share, 0.2, 1.0 - share
+                m.color.a = 0.3 if result.outer[i, j] <= 0.0 else 1.0
+                markers.markers.append(m)
+        self.pub_markers.publish(markers)
+
+    def _check_stale(self) -> None:
+        timeout = self.get_parameter('input_timeout').value
+        last = self.last_wrench_wall
+        idle = None if last is None else time.monotonic() - last
+        if (idle is not None and idle < timeout) or self.stale_reported:
+            return
+        self.stale_reported = idle is not None
+        s = self.settings
+        text = ('no wrench received yet' if idle is None
+                else f'no wrench for {idle:.1f} s (input_timeout {timeout:g} s)')
+        statuses = [Status(STALE, f'{s.name}: row {k}', text, s.hardware_id) for k in (1, 2)]
+        statuses.append(Status(STALE, f'{s.name}: solver', text, s.hardware_id, [
+            ('Solved', str(self.core.solved)), ('Failed', str(self.core.failed)),
+            ('Dropped', str(self.dropped)), ('Received', str(self.received))]))
+        self.pub_diag.publish(_diagnostics_msg(statuses, self.get_clock().now().nanoseconds,
+                                               ''))
+
+
+def _array_msg(values: np.ndarray, layout) -> Float64MultiArray:
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label=label, size=size, stride=stride)
+                      for label, size, stride in layout]
+    msg.layout.data_offset = 0
+    msg.data = array.array('d', np.ascontiguousarray(values, dtype=np.float64).ravel())
+    return msg
+
+
+def _diagnostics_msg(statuses: List[Status], stamp_ns: int, frame_id: str) -> DiagnosticArray:
+    msg = DiagnosticArray()
+    msg.header.stamp.sec = stamp_ns // 1_000_000_000
+    msg.header.stamp.nanosec = stamp_ns % 1_000_000_000
+    msg.header.frame_id = frame_id
+    for s in statuses:
+        msg.status.append(DiagnosticStatus(
+            level=bytes([s.level]), name=s.name, message=s.message, hardware_id=s.hardware_id,
+            values=[KeyValue(key=k, value=v) for k, v in s.values]))
+    return msg
+
+
+def main(args=None) -> int:
+    """Run the node until SIGINT/SIGTERM; exit 0 on a clean stop, 2 on a bad parameter."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = BearingMonitorNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except InvalidParameterValueException as err:
+        print(f'bearing_monitor: error: {err}', file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

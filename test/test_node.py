@@ -1,0 +1,337 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Launch-free tests of the live node (the rclpy test style).
+
+Node and probe in one process, one executor, a private ``rclpy.Context`` and a namespace per
+test.
+"""
+
+import itertools
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray
+
+from tdirb_ros.core import LoadCase
+from tdirb_ros.node import BearingMonitorNode
+
+RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                      history=HistoryPolicy.KEEP_LAST)
+_NS = itertools.count()
+T0_NS = 1_767_225_600 * 1_000_000_000
+
+
+class Probe:
+    """Publishes shaft inputs into a namespace and records the node's outputs."""
+
+    def __init__(self, ctx, ns):
+        self.node = rclpy.create_node(f'probe_{ns}', context=ctx)
+        self.ns = ns
+        self.wrench = self.node.create_publisher(WrenchStamped, f'/{ns}/shaft/wrench', RELIABLE)
+        self.tilt = self.node.create_publisher(Vector3Stamped, f'/{ns}/shaft/misalignment',
+                                               RELIABLE)
+        self.outer, self.inner, self.pressure, self.diag = [], [], [], []
+        for topic, store in (('roller_loads/outer', self.outer),
+                             ('roller_loads/inner', self.inner),
+                             ('contact_pressure', self.pressure)):
+            self.node.create_subscription(Float64MultiArray, f'/{ns}/{topic}', store.append,
+                                          RELIABLE)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self.diag.append,
+                                      RELIABLE)
+
+    def send_wrench(self, stamp_ns, fx=1090e3, fy=0.0, fz=550e3, mx=0.0, my=0.0, mz=0.0,
+                    frame='bearing'):
+        msg = WrenchStamped()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        msg.header.frame_id = frame
+        f, t = msg.wrench.force, msg.wrench.torque
+        f.x, f.y, f.z, t.x, t.y, t.z = fx, fy, fz, mx, my, mz
+        self.wrench.publish(msg)
+
+    def send_tilt(self, stamp_ns, tx, ty):
+        msg = Vector3Stamped()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        msg.vector.x, msg.vector.y = tx, ty
+        self.tilt.publish(msg)
+
+
+@pytest.fixture
+def ros():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    made = []
+
+    def make(**params):
+        ns = f'tdirb_test_{os.getpid()}_{next(_NS)}'
+        node = BearingMonitorNode(context=ctx, namespace=ns, parameter_overrides=[
+            Parameter(k, value=v) for k, v in params.items()])
+        probe = Probe(ctx, ns)
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(node)
+        executor.add_node(probe.node)
+        made.append((executor, node, probe))
+        # Wait until the probe's publishers are matched (discovery), bounded.
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline and (probe.wrench.get_subscription_count() == 0
+                                               or probe.tilt.get_subscription_count() == 0):
+            executor.spin_once(timeout_sec=0.01)
+        return executor, node, probe
+    yield make
+    for executor, node, probe in made:
+        executor.shutdown()
+        node.destroy_node()
+        probe.node.destroy_node()
+    ctx.try_shutdown()
+
+
+def spin_until(executor, predicate, timeout=10.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        executor.spin_once(timeout_sec=0.01)
+    return predicate()
+
+
+def ours(probe, name):
+    """Diagnostics of this test's node (the probe also hears other nodes' /diagnostics)."""
+    return [d for d in probe.diag if d.status and d.status[-1].name.startswith(name)]
+
+
+def values(status):
+    return {kv.key: kv.value for kv in status.values}
+
+
+def test_outputs_equal_the_core_solve(ros, paper_model):
+    executor, node, probe = ros()
+    probe.send_tilt(T0_NS + 5_000_000, 0.0, 2e-3)
+    spin_until(executor, lambda: node.pairer.samples, 5.0)
+    probe.send_wrench(T0_NS, mx=1e3, my=2e3, mz=3.9e6)
+    assert spin_until(executor, lambda: probe.outer and ours(probe, 'bearing_monitor'))
+    expected = paper_model.solve(LoadCase((1090e3, 0, 550e3, 1e3, 2e3), (None,) * 3
+                                          + (0.0, 2e-3)))
+    msg = probe.outer[0]
+    assert [(d.label, d.size, d.stride) for d in msg.layout.dim] == [('row', 2, 80),
+                                                                     ('roller', 40, 40)]
+    # Same solve as the core (cold here too): equal to solver tolerance.
+    np.testing.assert_allclose(np.array(msg.data).reshape(2, 40), expected.outer,
+                               atol=1e-6 * expected.outer.max())
+    diag = ours(probe, 'bearing_monitor')[0]
+    assert diag.header.stamp.sec * 10**9 + diag.header.stamp.nanosec == T0_NS
+    names = [s.name for s in diag.status]
+    assert names == ['bearing_monitor: row 1', 'bearing_monitor: row 2',
+                     'bearing_monitor: solver']
+    row2 = values(diag.status[1])
+    assert float(row2['Max contact load (N)']) == pytest.approx(expected.rows[1].max_load,
+                                                                rel=1e-4)
+    assert float(row2['Non-contact arc (deg)']) == pytest.approx(
+        math.degrees(expected.rows[1].non_contact_arc), abs=0.1)
+    solver = values(diag.status[2])
+    assert solver['Tilt source'] == 'misalignment' and solver['Converged'] == 'True'
+    assert float(solver['Misalignment age (s)']) == pytest.approx(-0.005)
+    assert float(solver['Moment My, measured (N m)']) == 2e3
+    assert float(solver['Moment My, model (N m)']) == pytest.approx(expected.load[4], rel=1e-4)
+    assert float(solver['Drive torque Mz, not modelled (N m)']) == 3.9e6
+    assert all(s.level == b'\x00' for s in diag.status)
+
+
+def test_tilt_source_wrench_applies_the_moments(ros, paper_model):
+    executor, node, probe = ros(tilt_source='wrench')
+    probe.send_tilt(T0_NS, 0.0, 2e-3)
+    probe.send_wrench(T0_NS, my=246e3)
+    assert spin_until(executor, lambda: probe.outer)
+    expected = paper_model.solve(LoadCase((1090e3, 0, 550e3, 0, 246e3)))
+    np.testing.assert_allclose(np.array(probe.outer[0].data).reshape(2, 40), expected.outer,
+                               atol=1e-6 * expected.outer.max())
+    assert spin_until(executor, lambda: ours(probe, 'bearing_monitor'))
+    assert values(ours(probe, 'bearing_monitor')[0].status[2])['Tilt source'] == 'wrench'
+
+
+def test_no_misalignment_means_free_tilts_with_a_warning(ros):
+    executor, node, probe = ros(max_pairing_wait=0.05)
+    probe.send_wrench(T0_NS)
+    assert spin_until(executor, lambda: ours(probe, 'bearing_monitor'))
+    solver = ours(probe, 'bearing_monitor')[0].status[2]
+    assert solver.level == b'\x01' and 'no misalignment' in solver.message
+
+
+@pytest.mark.parametrize('params,level,words', [
+    ({'pressure_warn_pa': 1e8}, b'\x01', 'above 100 MPa'),
+    ({'pressure_warn_pa': 1e8, 'pressure_error_pa': 5e8}, b'\x02', 'above 500 MPa'),
+    ({'non_contact_warn_deg': 10.0}, b'\x01', 'non-contact arc'),
+])
+def test_levels_follow_the_thresholds(ros, params, level, words):
+    executor, node, probe = ros(tilt_source='wrench', **params)
+    probe.send_wrench(T0_NS)
+    assert spin_until(executor, lambda: ours(probe, 'bearing_monitor'))
+    worst = max(ours(probe, 'bearing_monitor')[0].status[:2], key=lambda s: s.level)
+    assert worst.level == level and words in worst.message
+
+
+@pytest.mark.parametrize('field,kwargs', [('wrench.force.x', {'fx': math.nan}),
+                                          ('wrench.torque.y', {'my': math.inf}),
+                                          ('wrench.force.z', {'fz': 1e12})])
+def test_bad_input_is_an_error_and_the_next_is_solved(ros, field, kwargs):
+    executor, node, probe = ros(tilt_source='wrench')
+    probe.send_wrench(T0_NS, **kwargs)
+    assert spin_until(executor, lambda: ours(probe, 'bearing_monitor'))
+    first = ours(probe, 'bearing_monitor')[0]
+    assert [s.level for s in first.status] == [b'\x02'] and field in first.status[0].message
+    assert probe.outer == []
+    probe.send_wrench(T0_NS + 50_000_000)
+    assert spin_until(executor, lambda: probe.outer)
+    assert node.core.solved == 1 and node.core.failed == 1
+
+
+def test_wrong_frame_is_refused(ros):
+    executor, node, probe = ros(tilt_source='wrench', frame_id='bearing')
+    probe.send_wrench(T0_NS, frame='nacelle')
+    assert spin_until(executor, lambda: ours(probe, 'bearing_monitor'))
+    status = ours(probe, 'bearing_monitor')[0].status[0]
+    assert status.level == b'\x02' and "'nacelle'" in status.message
+
+
+def test_stale_when_no_wrench_arrives(ros):
+    executor, node, probe = ros(tilt_source='wrench', input_timeout=0.2)
+    probe.send_wrench(T0_NS)
+    assert spin_until(executor, lambda: probe.outer)
+    assert spin_until(executor, lambda: any(
+        d.status[0].level == b'\x03' for d in ours(probe, 'bearing_monitor')), 5.0)
+    stale = [d for d in ours(probe, 'bearing_monitor') if d.status[0].level == b'\x03'][0]
+    assert all(s.level == b'\x03' for s in stale.status) and 'no wrench for' in \
+        stale.status[0].message
+    assert len(probe.outer) == 1                   # old results are not republished
+
+
+def test_parameters_are_validated(ros):
+    executor, node, probe = ros()
+    bad = [Parameter('pressure_warn_pa', value=5e9),          # above pressure_error_pa
+           Parameter('tilt_source', value='bogus'),
+           Parameter('sync_tolerance', value=-1.0),
+           Parameter('bearing_config', value='/tmp/x.yaml'),  # read-only
+           Parameter('model_overrides', value=['slices=40'])]  # read-only
+    for p in bad:
+        assert not node.set_parameters([p])[0].successful, p.name
+    assert node.set_parameters([Parameter('pressure_warn_pa', value=2e9)])[0].successful
+    assert node.settings.pressure_warn_pa == 2e9
+
+
+@pytest.mark.parametrize('params', [{'model_overrides': ['slices=1']},
+                                    {'model_overrides': ['frictoin=0.1']},
+                                    {'bearing_config': '/nonexistent/bearing.yaml'},
+                                    {'sync_tolerance': -1.0}])
+def test_bad_construction_parameters_raise(params):
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        with pytest.raises(InvalidParameterValueException):
+            BearingMonitorNode(context=ctx, parameter_overrides=[
+                Parameter(k, value=v) for k, v in params.items()])
+    finally:
+        ctx.try_shutdown()
+
+
+def test_burst_every_message_is_accounted_for(ros):
+    executor, node, probe = ros(tilt_source='wrench')
+    for k in range(1000):
+        probe.send_wrench(T0_NS + k * 1_000_000, fz=400e3 + 100.0 * k,
+                          fx=math.nan if k % 250 == 7 else 1090e3)
+    quiet = {'t': time.monotonic(), 'n': -1}
+
+    def settled():
+        total = node.core.solved + node.core.failed + node.dropped
+        if total != quiet['n']:
+            quiet['t'], quiet['n'] = time.monotonic(), total
+        return node.received > 0 and total == node.received and not node.pairer.pending \
+            and time.monotonic() - quiet['t'] > 0.5
+    assert spin_until(executor, settled, 60.0)
+    # What DDS delivered (at least its queue depth, 100) is all accounted for.
+    assert node.received >= 100
+    assert node.core.solved + node.core.failed + node.dropped == node.received, (
+        node.received, node.core.solved, node.core.failed, node.dropped)
+    # Every solved or failed message produced one diagnostics message.
+    assert spin_until(executor, lambda: len(ours(probe, 'bearing_monitor')) ==
+                      node.core.solved + node.core.failed, 5.0)
+
+
+def test_backlog_solves_the_newest_and_counts_the_rest_as_dropped(ros):
+    executor, node, probe = ros(tilt_source='wrench')
+    for k in range(200):             # 200 wrenches arrive before the node can solve one
+        msg = WrenchStamped()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(T0_NS + k * 10**6, 10**9)
+        msg.wrench.force.x, msg.wrench.force.z = 1090e3, 400e3 + 100.0 * k
+        node._on_wrench(msg)
+    assert len(node.pairer.pending) == 64        # bounded queue: 136 dropped on arrival
+    node._solve_ready()                          # one solve: the newest of the decided
+    assert (node.core.solved, node.dropped, node.received) == (1, 199, 200)
+    assert spin_until(executor, lambda: probe.outer)
+    assert np.array(probe.outer[0].data).max() > 0.0
+
+
+def test_an_exception_in_a_callback_does_not_kill_the_node(ros, monkeypatch):
+    executor, node, probe = ros(tilt_source='wrench')
+
+    def boom(*_):
+        raise RuntimeError('simulated')
+    monkeypatch.setattr(node.core, 'process', boom)
+    probe.send_wrench(T0_NS)
+    assert spin_until(executor, lambda: node.core.failed == 1)
+    monkeypatch.undo()
+    probe.send_wrench(T0_NS + 50_000_000)
+    assert spin_until(executor, lambda: probe.outer)
+
+
+def test_console_script_runs_and_stops_cleanly_on_sigterm(tmp_path):
+    exe = os.path.join(os.path.dirname(sys.executable), 'bearing_monitor')
+    ns = f'proc_{os.getpid()}'
+    proc = subprocess.Popen([exe, '--ros-args', '-r', f'__ns:=/{ns}', '-p',
+                             'tilt_source:=wrench'], env=dict(os.environ),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    ctx = Context()
+    rclpy.init(context=ctx)
+    probe = Probe(ctx, ns)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(probe.node)
+    try:
+        deadline = time.monotonic() + 30.0
+        k = 0
+        while time.monotonic() < deadline and not probe.outer:
+            probe.send_wrench(T0_NS + k * 50_000_000)
+            k += 1
+            spin_until(executor, lambda: probe.outer, 0.2)
+        assert probe.outer, 'no output from the bearing_monitor process'
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=15) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        executor.shutdown()
+        probe.node.destroy_node()
+        ctx.try_shutdown()
