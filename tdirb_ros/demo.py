@@ -13,50 +13,150 @@
 # limitations under the License.
 
 """
-``make demo``: the paper's case (a) sweep solved warm-started, printed beside the paper.
+``make demo``: the live monitor on a bundled bag, over loopback DDS, in under a minute.
 
-Fx = 1090 kN, wind 4 -> 25 m/s in 1 m/s steps, Fz 350 -> 650 kN linearly, tilts prescribed
-to 0 (spec 10.1). The paper's Fig. 4 values at 350 and 650 kN are printed for comparison.
+Starts ``bearing_monitor`` and ``tdirb play`` (the bundled misalignment sweep) as processes,
+listens to ``/diagnostics``, prints one line per second, then a summary; replays the same bag
+offline, writes the plots, and prints the paper's case (a) figures beside the model's.
 """
 
+import argparse
+import math
+import os
+from pathlib import Path
+import signal
+import subprocess
 import sys
+import time
 
 import numpy as np
 
 from .core import BearingModel, LoadCase
 
+ROOT = Path(__file__).resolve().parents[1]
 # Paper (seed-paper.md, section 3.1 text): row-1 / row-2 raceway load and flange load at psi = 0.
 PAPER = {350e3: (89.98, 34.84, 2.769, 1.072), 650e3: (108.2, 9.148, 3.331, 0.2816)}
+LEVELS = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
 
 
-def main() -> int:
-    """Print the case (a) sweep table; exit 1 if any case fails to converge."""
-    model = BearingModel()
-    winds = np.arange(4, 26)
-    forces = np.linspace(350e3, 650e3, winds.size)
-    print('tdirb demo: paper case (a), Fx = 1090 kN, tilts prescribed 0, warm-started sweep')
-    print(' wind  Fz      Q_o row1  Q_o row2  Q_f row1  Q_f row2  My (reaction)  iter   time')
-    print(' m/s   kN      kN        kN        kN        kN        kN m                  ms')
-    state, failures, rows = None, 0, {}
-    for wind, fz in zip(winds, forces):
-        result = model.solve(LoadCase.from_components(fx=1090e3, fz=fz, tilt_x=0.0, tilt_y=0.0),
-                             start=state)
-        state = result.state if result.converged else None
-        failures += not result.converged
-        values = (result.outer[0, 0] / 1e3, result.outer[1, 0] / 1e3,
-                  result.flange[0, 0] / 1e3, result.flange[1, 0] / 1e3)
-        rows[fz] = values
-        print(f' {wind:4d}  {fz / 1e3:6.1f}  {values[0]:8.2f}  {values[1]:8.3f}  {values[2]:8.3f}'
-              f'  {values[3]:8.4f}  {result.load[4] / 1e3:13.1f}  {result.iterations:4d} '
-              f'{result.solve_time * 1e3:6.1f}' + ('' if result.converged else '  NOT CONVERGED'))
-    print()
-    print('against the paper (Fig. 4 / section 3.1):')
+def paper_table(model: BearingModel) -> list:
+    """Return lines comparing the model with the paper's case (a) figures."""
+    lines = ['paper case (a), Fx = 1090 kN, tilts 0: model vs paper (Q_o row 1, Q_o row 2, '
+             'Q_f row 1, Q_f row 2 at psi = 0, kN)']
     for fz, paper in PAPER.items():
-        ours = rows[fz]
-        cells = '  '.join(f'{o:.4g} vs {p:.4g} ({100 * (o / p - 1):+.1f} %)'
-                          for o, p in zip(ours, paper))
-        print(f'  Fz {fz / 1e3:.0f} kN: {cells}')
-    return 1 if failures else 0
+        r = model.solve(LoadCase.from_components(fx=1090e3, fz=fz, tilt_x=0.0, tilt_y=0.0))
+        ours = (r.outer[0, 0] / 1e3, r.outer[1, 0] / 1e3, r.flange[0, 0] / 1e3,
+                r.flange[1, 0] / 1e3)
+        lines.append(f'  Fz {fz / 1e3:.0f} kN: ' + '  '.join(
+            f'{o:.4g} vs {p:.4g} ({100 * (o / p - 1):+.1f} %)' for o, p in zip(ours, paper)))
+    return lines
+
+
+def _values(status):
+    return {kv.key: kv.value for kv in status.values}
+
+
+def main(argv=None) -> int:
+    """Run the demo; exit 0 when the node produced outputs and stopped cleanly."""
+    parser = argparse.ArgumentParser(prog='python -m tdirb_ros.demo', description=__doc__)
+    parser.add_argument('--bag', type=Path, default=ROOT / 'bags' / 'paper_misalignment_sweep')
+    parser.add_argument('--rate', type=float, default=1.5, help='playback speed factor')
+    parser.add_argument('--output-dir', type=Path, default=ROOT / 'out' / 'demo')
+    args = parser.parse_args(argv)
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    os.environ.setdefault('ROS_DOMAIN_ID', '42')
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+    from rclpy.qos import qos_profile_sensor_data
+    from .bag_replay import replay
+    from .plots import plot_bag, plot_solve
+
+    print(f'tdirb demo: bearing_monitor + tdirb play {args.bag.name} (x{args.rate:g}), '
+          f'loopback DDS, domain {os.environ["ROS_DOMAIN_ID"]}', flush=True)
+    out = args.output_dir
+    out.mkdir(parents=True, exist_ok=True)
+    node_log = open(out / 'bearing_monitor.log', 'w')
+    play_log = open(out / 'play.log', 'w')
+    node = subprocess.Popen([sys.executable, '-m', 'tdirb_ros.node'], env=dict(os.environ),
+                            stdout=node_log, stderr=subprocess.STDOUT)
+    rclpy.init()
+    listener = rclpy.create_node('tdirb_demo_listener')
+    latest = {'diag': None, 'fz': math.nan, 'tilt': math.nan, 'n_diag': 0}
+    levels = {k: 0 for k in LEVELS}
+
+    def on_diag(msg):
+        if msg.status and msg.status[-1].name.startswith('bearing_monitor: solver'):
+            latest['diag'] = msg
+            latest['n_diag'] += 1
+            levels[max(s.level[0] for s in msg.status)] += 1
+
+    listener.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 100)
+    listener.create_subscription(WrenchStamped, '/shaft/wrench',
+                                 lambda m: latest.update(fz=m.wrench.force.z),
+                                 qos_profile_sensor_data)
+    listener.create_subscription(Vector3Stamped, '/shaft/misalignment',
+                                 lambda m: latest.update(tilt=m.vector.y),
+                                 qos_profile_sensor_data)
+    play = subprocess.Popen([sys.executable, '-m', 'tdirb_ros.cli', 'play', str(args.bag),
+                             '--rate', str(args.rate), '--wait-for-subscribers', '15'],
+                            env=dict(os.environ), stdout=play_log, stderr=subprocess.STDOUT)
+    print('    t s   Fz kN  tilt_y mrad | row 1 max kN  arc deg | row 2 max kN  arc deg | level')
+    start = time.monotonic()
+    next_line = start + 1.0
+    try:
+        while play.poll() is None:
+            rclpy.spin_once(listener, timeout_sec=0.05)
+            if time.monotonic() >= next_line:
+                next_line += 1.0
+                d = latest['diag']
+                if d is None:
+                    print(f'  {time.monotonic() - start:5.1f}   waiting for the first result',
+                          flush=True)
+                    continue
+                r1, r2, solver = (_values(s) for s in d.status[:3]) if len(d.status) == 3 \
+                    else ({}, {}, {})
+                level = LEVELS[max(s.level[0] for s in d.status)]
+                print(f'  {time.monotonic() - start:5.1f}  {latest["fz"] / 1e3:6.1f}  '
+                      f'{latest["tilt"] * 1e3:11.2f} | '
+                      f'{float(r1.get("Max contact load (N)", "nan")) / 1e3:12.1f}  '
+                      f'{r1.get("Non-contact arc (deg)", "-"):>7} | '
+                      f'{float(r2.get("Max contact load (N)", "nan")) / 1e3:12.1f}  '
+                      f'{r2.get("Non-contact arc (deg)", "-"):>7} | {level}', flush=True)
+        for _ in range(20):                      # collect the last outputs
+            rclpy.spin_once(listener, timeout_sec=0.05)
+    finally:
+        node.send_signal(signal.SIGINT)
+        node_rc = node.wait(timeout=15)
+        if play.poll() is None:
+            play.kill()
+        node_log.close()
+        play_log.close()
+        last = latest['diag']
+        listener.destroy_node()
+        rclpy.try_shutdown()
+    solver = _values(last.status[-1]) if last is not None else {}
+    print(f'summary: {latest["n_diag"]} results received; levels '
+          + ', '.join(f'{LEVELS[k]} {v}' for k, v in levels.items())
+          + f'; node counts: received {solver.get("Received", "?")}, solved '
+          f'{solver.get("Solved", "?")}, failed {solver.get("Failed", "?")}, dropped '
+          f'{solver.get("Dropped", "?")}; node exit code {node_rc}')
+
+    model = BearingModel()
+    summary = replay(args.bag, out / 'replay', model, overwrite=True)
+    print(f'offline replay: {summary.line()} -> {out / "replay"}')
+    paths = plot_bag(out / 'replay', out / 'plots')
+    paths += plot_solve(model.solve(LoadCase.from_components(
+        fx=1090e3, fz=550e3, tilt_x=0.0, tilt_y=4e-3)), out / 'plots',
+        title='Paper case (b): Fx 1090 kN, Fz 550 kN, tilt_y 4 mrad prescribed')
+    print('plots: ' + ', '.join(str(p.relative_to(ROOT) if p.is_relative_to(ROOT) else p)
+                                for p in paths))
+    for line in paper_table(model):
+        print(line)
+    ok = latest['n_diag'] > 0 and node_rc == 0
+    if not ok:
+        print(f'demo FAILED: see {out / "bearing_monitor.log"}', file=sys.stderr)
+    return 0 if ok else 1
 
 
 if __name__ == '__main__':

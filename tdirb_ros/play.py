@@ -27,7 +27,6 @@ import time
 from typing import Optional, Sequence
 
 import rclpy
-from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -80,8 +79,6 @@ def play(bag: Path, topics: Sequence[str], rate: float = 1.0, loop: bool = False
                 if not loop:
                     break
             # Let the last messages reach the subscribers before the participant goes away.
-            for pub in pubs.values():
-                pub.wait_for_all_acked(Duration(seconds=1.0))
             time.sleep(LINGER_S)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass

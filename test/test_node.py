@@ -311,8 +311,9 @@ def test_an_exception_in_a_callback_does_not_kill_the_node(ros, monkeypatch):
 def test_console_script_runs_and_stops_cleanly_on_sigterm(tmp_path):
     exe = os.path.join(os.path.dirname(sys.executable), 'bearing_monitor')
     ns = f'proc_{os.getpid()}'
-    proc = subprocess.Popen([exe, '--ros-args', '-r', f'__ns:=/{ns}', '-p',
-                             'tilt_source:=wrench'], env=dict(os.environ),
+    params = os.path.join(os.path.dirname(__file__), '..', 'config', 'tdirb_params.yaml')
+    proc = subprocess.Popen([exe, '--ros-args', '-r', f'__ns:=/{ns}', '--params-file', params,
+                             '-p', 'tilt_source:=wrench'], env=dict(os.environ),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     ctx = Context()
     rclpy.init(context=ctx)

@@ -1,0 +1,21 @@
+# Parameters of bearing_monitor for --params-file (ros2 run tdirb_ros bearing_monitor
+# --ros-args --params-file config/tdirb_params.yaml). Units: SI (s, Pa), arcs in degrees.
+/**:
+  ros__parameters:
+    bearing_config: ''            # '' = the shipped paper preset (tdirb_ros/data/paper_tdirb.yaml)
+    model_overrides: ['']         # e.g. ['friction_coefficient=0.15', 'slices=40']
+    tilt_source: auto             # auto | misalignment | wrench
+    sync_tolerance: 0.025         # s, pairing window (half a 20 Hz period)
+    misalignment_timeout: 0.5     # s, older misalignment is stale (WARN)
+    max_pairing_wait: 0.1         # s, longest a wrench waits for its misalignment
+    input_timeout: 2.0            # s, no wrench for this long -> STALE
+    non_contact_warn_deg: 225.0   # deg, WARN above this non-contact arc
+    pressure_warn_pa: 1.5e9       # Pa, WARN (our choice; set the supplier's limit)
+    pressure_error_pa: 4.0e9      # Pa, ERROR (ISO 76 static limit, roller bearings)
+    max_solve_time: 0.05          # s per message
+    max_iterations: 60
+    frame_id: ''                  # expected input frame ('' = any)
+    hardware_id: tdirb
+    marker_frame: bearing
+    marker_rate: 5.0              # Hz
+    publish_slice_loads: false
