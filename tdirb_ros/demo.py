@@ -29,8 +29,6 @@ import subprocess
 import sys
 import time
 
-import numpy as np
-
 from .core import BearingModel, LoadCase
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -83,7 +81,7 @@ def main(argv=None) -> int:
     rclpy.init()
     listener = rclpy.create_node('tdirb_demo_listener')
     latest = {'diag': None, 'fz': math.nan, 'tilt': math.nan, 'n_diag': 0}
-    levels = {k: 0 for k in LEVELS}
+    levels = dict.fromkeys(LEVELS, 0)
 
     def on_diag(msg):
         if msg.status and msg.status[-1].name.startswith('bearing_monitor: solver'):
