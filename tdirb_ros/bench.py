@@ -178,6 +178,8 @@ def main(argv=None) -> int:
         '',
     ]
     lines += _replay_section()
+    from .bench_node import node_section
+    lines += node_section()
     text = '\n'.join(lines)
     tmp = args.output.with_name(f'.{args.output.name}.partial')
     tmp.write_text(text)

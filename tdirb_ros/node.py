@@ -18,9 +18,11 @@
 Shaft wrench + misalignment in; per-roller loads, contact pressure, a load-zone marker view
 and diagnostics out.
 
-Callbacks stay thin: the input callbacks convert and queue; a short timer pairs and solves the
-newest decided wrench (older decided ones are counted as dropped, never queued without bound);
-a 1 Hz timer reports STALE when no wrench came within ``input_timeout``. Pairing, tilt policy,
+A wrench callback first drains what else is already waiting on its subscription (a backlog
+built up during a long solve), then solves the newest decided wrench; the older ones are counted
+as dropped, so the node never works through an unbounded queue. A 10 ms timer serves wrenches
+waiting for their misalignment; a 1 Hz timer reports STALE when no wrench came within
+``input_timeout``. Pairing, tilt policy,
 solving and the diagnostics content are :mod:`tdirb_ros.monitor`, shared with the replay.
 """
 
@@ -59,7 +61,8 @@ RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
 SENSOR_QOS = QoSProfile(depth=100, reliability=qos_profile_sensor_data.reliability,
                         history=HistoryPolicy.KEEP_LAST,
                         durability=qos_profile_sensor_data.durability)
-SOLVE_PERIOD = 0.001          # s: how often decided wrenches are looked for
+PAIRING_PERIOD = 0.01         # s: how often wrenches waiting for a misalignment are looked at
+MAX_DRAIN = 1000              # messages taken from a subscription queue at once
 STALE_PERIOD = 1.0            # s: how often input staleness is checked
 
 # name: (default, description with unit, range or None)
@@ -116,11 +119,13 @@ class BearingMonitorNode(Node):
                                for name in ('inner', 'outer')}
         self.pub_markers = self.create_publisher(MarkerArray, 'load_zone', RELIABLE_10)
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, RELIABLE_10)
-        self.create_subscription(WrenchStamped, 'shaft/wrench', self._on_wrench, SENSOR_QOS,
-                                 qos_overriding_options=qos_opts)
-        self.create_subscription(Vector3Stamped, 'shaft/misalignment', self._on_misalignment,
-                                 SENSOR_QOS, qos_overriding_options=qos_opts)
-        self.create_timer(SOLVE_PERIOD, self._solve_ready)
+        self.sub_wrench = self.create_subscription(
+            WrenchStamped, 'shaft/wrench', self._on_wrench, SENSOR_QOS,
+            qos_overriding_options=qos_opts)
+        self.sub_misalignment = self.create_subscription(
+            Vector3Stamped, 'shaft/misalignment', self._on_misalignment, SENSOR_QOS,
+            qos_overriding_options=qos_opts)
+        self.create_timer(PAIRING_PERIOD, self._solve_ready)
         self.create_timer(STALE_PERIOD, self._check_stale)
         self.get_logger().info(
             f'bearing_monitor ready: {self.model.config.name}, '
@@ -189,6 +194,16 @@ class BearingMonitorNode(Node):
 
     # ---------------------------------------------------------------- inputs
     def _on_wrench(self, msg: WrenchStamped) -> None:
+        self._enqueue_wrench(msg)
+        for queued in _drain(self.sub_wrench):
+            self._enqueue_wrench(queued)
+        self._solve_ready()
+
+    def _on_misalignment(self, msg: Vector3Stamped) -> None:
+        self._add_misalignment(msg)
+        self._solve_ready()
+
+    def _enqueue_wrench(self, msg: WrenchStamped) -> None:
         self.received += 1
         self.last_wrench_wall = time.monotonic()
         self.stale_reported = False
@@ -196,7 +211,7 @@ class BearingMonitorNode(Node):
         self.pairer.add_wrench(wrench_sample(msg), time.monotonic())
         self.dropped += self.pairer.dropped - before
 
-    def _on_misalignment(self, msg: Vector3Stamped) -> None:
+    def _add_misalignment(self, msg: Vector3Stamped) -> None:
         sample = misalignment_sample(msg)
         if sample.z_ignored != 0.0:
             self.get_logger().warning('shaft/misalignment vector.z is not zero; it is ignored '
@@ -206,6 +221,8 @@ class BearingMonitorNode(Node):
     # ---------------------------------------------------------------- solving
     def _solve_ready(self) -> None:
         try:
+            for queued in _drain(self.sub_misalignment):    # the newest tilts first
+                self._add_misalignment(queued)
             decided = list(self.pairer.ready(time.monotonic()))
             if not decided:
                 return
@@ -288,6 +305,22 @@ class BearingMonitorNode(Node):
             ('Dropped', str(self.dropped)), ('Received', str(self.received))]))
         self.pub_diag.publish(_diagnostics_msg(statuses, self.get_clock().now().nanoseconds,
                                                ''))
+
+
+def _drain(subscription):
+    """Take the messages already waiting on a subscription (rclpy's own take call)."""
+    out = []
+    try:
+        for _ in range(MAX_DRAIN):
+            with subscription.handle:
+                taken = subscription.handle.take_message(subscription.msg_type,
+                                                         subscription.raw)
+            if taken is None:
+                break
+            out.append(taken[0])
+    except (AttributeError, TypeError):       # an rclpy without this call: no draining
+        pass
+    return out
 
 
 def _array_msg(values: np.ndarray, layout) -> Float64MultiArray:

@@ -287,7 +287,7 @@ def test_backlog_solves_the_newest_and_counts_the_rest_as_dropped(ros):
         msg = WrenchStamped()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(T0_NS + k * 10**6, 10**9)
         msg.wrench.force.x, msg.wrench.force.z = 1090e3, 400e3 + 100.0 * k
-        node._on_wrench(msg)
+        node._enqueue_wrench(msg)       # what the drain of a backlog does
     assert len(node.pairer.pending) == 64        # bounded queue: 136 dropped on arrival
     node._solve_ready()                          # one solve: the newest of the decided
     assert (node.core.solved, node.dropped, node.received) == (1, 199, 200)

@@ -1,0 +1,140 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Live-node benchmark for ``make bench``: end-to-end latency and sustained rate.
+
+``bearing_monitor`` runs as its own process; this process publishes case (a)-type wrenches
+(Fx 1090 kN, Fz 500 kN + 10 kN slow sine + noise) with a misalignment sample of the same stamp
+published just before (so pairing adds no wait), and times each wrench from publish to the
+arrival of the ``/diagnostics`` message carrying its stamp (the node publishes
+``roller_loads/outer`` just before it, so this is an upper bound for that topic).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+RUN_SECONDS = 30.0
+
+
+def run_rate(rate_hz: float, seconds: float = RUN_SECONDS) -> dict:
+    """Publish at ``rate_hz`` for ``seconds``; return latency and accounting figures."""
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                     history=HistoryPolicy.KEEP_LAST)
+    node = subprocess.Popen([sys.executable, '-m', 'tdirb_ros.node'], env=dict(os.environ),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rclpy.init()
+    bench = rclpy.create_node('tdirb_bench')
+    pub_w = bench.create_publisher(WrenchStamped, '/shaft/wrench', qos)
+    pub_m = bench.create_publisher(Vector3Stamped, '/shaft/misalignment', qos)
+    sent, got, last = {}, {}, {}
+
+    def on_diag(msg):
+        if msg.status and msg.status[-1].name == 'bearing_monitor: solver':
+            stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            got[stamp] = time.monotonic()
+            last['values'] = {kv.key: kv.value for kv in msg.status[-1].values}
+    bench.create_subscription(DiagnosticArray, '/diagnostics', on_diag, qos)
+    rng = np.random.default_rng(3)
+    try:
+        deadline = time.monotonic() + 20.0
+        while time.monotonic() < deadline and (pub_w.get_subscription_count() == 0
+                                               or pub_m.get_subscription_count() == 0):
+            rclpy.spin_once(bench, timeout_sec=0.05)
+        period = 1.0 / rate_hz
+        start = time.monotonic()
+        k = 0
+        while True:
+            now = time.monotonic()
+            due = start + k * period
+            if now >= due:
+                if now - start >= seconds:
+                    break
+                stamp = 1_767_225_600 * 10**9 + k * int(period * 1e9)
+                m = Vector3Stamped()
+                w = WrenchStamped()
+                for msg in (m, w):
+                    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 10**9)
+                    msg.header.frame_id = 'bearing'
+                m.vector.x, m.vector.y = (float(v) for v in rng.normal(0.0, 1e-5, 2))
+                w.wrench.force.x = 1090e3 + float(rng.normal(0.0, 2e3))
+                w.wrench.force.z = 500e3 + 10e3 * math.sin(2 * math.pi * 0.1 * k * period) \
+                    + float(rng.normal(0.0, 2e3))
+                pub_m.publish(m)
+                sent[stamp] = time.monotonic()
+                pub_w.publish(w)
+                k += 1
+            rclpy.spin_once(bench, timeout_sec=max(0.0, min(0.0005, due + period - now)))
+        end = time.monotonic() + 2.0
+        while time.monotonic() < end:
+            rclpy.spin_once(bench, timeout_sec=0.01)
+    finally:
+        bench.destroy_node()
+        rclpy.try_shutdown()
+        node.send_signal(signal.SIGINT)
+        try:
+            node.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            node.kill()
+    lat = np.array([(got[s] - sent[s]) * 1e3 for s in sorted(sent) if s in got])
+    stamps = sorted(s for s in sent if s in got)
+    n = len(stamps)
+    first = np.median(lat[: max(1, n // 6)]) if n else math.nan
+    final = np.median(lat[-max(1, n // 6):]) if n else math.nan
+    values = last.get('values', {})
+    return {'rate': rate_hz, 'published': len(sent), 'answered': n,
+            'median_ms': float(np.median(lat)) if n else math.nan,
+            'p99_ms': float(np.percentile(lat, 99)) if n else math.nan,
+            'max_ms': float(lat.max()) if n else math.nan,
+            'first_ms': float(first), 'last_ms': float(final),
+            'dropped': values.get('Dropped', '?'), 'failed': values.get('Failed', '?')}
+
+
+def node_section(rates=(50.0, 100.0, 200.0, 400.0)) -> list:
+    """Markdown lines for BENCHMARKS.md."""
+    lines = ['', f'## Live node (`bearing_monitor` process, loopback DDS, {RUN_SECONDS:.0f} s '
+             'per rate)', '',
+             '| rate Hz | published | answered | median ms | p99 ms | max ms | median first / '
+             'last sixth ms | node dropped | node failed |',
+             '|---|---|---|---|---|---|---|---|---|']
+    sustained = None
+    for rate in rates:
+        r = run_rate(rate)
+        lines.append(f'| {r["rate"]:.0f} | {r["published"]} | {r["answered"]} | '
+                     f'{r["median_ms"]:.2f} | {r["p99_ms"]:.2f} | {r["max_ms"]:.1f} | '
+                     f'{r["first_ms"]:.2f} / {r["last_ms"]:.2f} | {r["dropped"]} | '
+                     f'{r["failed"]} |')
+        print(lines[-1], file=sys.stderr)
+        kept_up = (r['answered'] == r['published'] and str(r['dropped']) == '0'
+                   and r['last_ms'] < 3.0 * max(r['first_ms'], 1.0))
+        if kept_up:
+            sustained = rate
+    lines += ['', 'Latency: wrench published -> its /diagnostics received (upper bound for '
+              'roller_loads/outer). "Sustained" = every wrench answered, none dropped, and the '
+              'last-sixth median latency below 3x the first-sixth one (no growing backlog). '
+              f'Highest rate sustained here: {sustained if sustained else "none"} Hz.',
+              'Targets (issue 4): p99 <= 10 ms at 50 Hz; >= 200 Hz sustained.', '']
+    return lines
