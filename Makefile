@@ -18,7 +18,7 @@ ifneq ($(NETNS),)
 ISOLATE = $(NETNS) sh -c 'ip link set lo up && exec "$$@"' isolate
 endif
 
-.PHONY: venv demo test bench colcon-check clean
+.PHONY: venv demo test bench plots clean
 
 venv: $(STAMP)
 
@@ -40,6 +40,14 @@ test: venv
 
 bench: venv
 	$(PY) -m tdirb_ros.bench --output BENCHMARKS.md
+
+# The README's pictures: a case (b) load case and the replayed misalignment sweep.
+plots: venv
+	rm -rf out/plots-replay
+	$(VENV)/bin/tdirb plot --fx 1090e3 --fz 550e3 --tilt-x 0 --tilt-y 4e-3 -o docs/img
+	# exit code 1 = some wrenches were not solved; they are part of what the plot shows
+	-$(VENV)/bin/tdirb replay bags/paper_misalignment_sweep -o out/plots-replay
+	$(VENV)/bin/tdirb plot --bag out/plots-replay -o docs/img
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info
