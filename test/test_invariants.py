@@ -103,3 +103,20 @@ def test_bad_load_cases_are_refused(bad):
     with pytest.raises(InputError) as info:
         LoadCase.from_components(**bad)
     assert list(bad)[0] in str(info.value)
+
+
+def test_warm_stream_keeps_the_outer_ring_balance(paper_model):
+    # The fast warm path may leave edge rollers (< 1e-4 F_ref) slightly unbalanced; the sum
+    # is capped at 2e-6 F_ref, so the spec's outer-ring check (C5, 1e-5 F_ref) must still hold
+    # on every message of a sensor-like stream (the first 150 of the bundled case (a) bag).
+    from tdirb_ros.bagtools import paper_axial_sweep
+    state = None
+    r_c = paper_model.geometry.r_c
+    scale = np.array([1, 1, 1, 1e3 / r_c, 1e3 / r_c])
+    for sample in paper_axial_sweep()[:150]:
+        case = LoadCase(sample.wrench[:5], (None, None, None) + sample.tilt)
+        r = paper_model.solve(case, start=state)
+        assert r.converged, r.status
+        state = r.state
+        f_ref = max(np.linalg.norm(case.loads[:3]), 1e3)
+        assert np.max(np.abs((r.outer_ring_reaction - r.load) * scale)) <= 1e-5 * f_ref

@@ -55,6 +55,10 @@ MAX_ABS_DISPLACEMENT = (0.01, 0.01, 0.01, 0.1, 0.1)
 FAST_ITERATIONS_WARM = 12
 FAST_ITERATIONS_COLD = 0
 FAST_LIMITS = 8.0 * np.array([0.05, 0.05, 0.05, 5e-4, 5e-4])
+# Fast path: edge rollers below this load (x F_ref) may stay unbalanced while their summed
+# residual is below SMALL_ROLLER_RESIDUAL x F_ref.
+SMALL_ROLLER_LOAD = 1e-4
+SMALL_ROLLER_RESIDUAL = 2e-6
 # Halvings of a fast-path step whose ring residual grew.
 FAST_HALVINGS = 3
 # Smallest per-roller step allowed in the fast path, mm (the spec's inner step limit).
@@ -534,8 +538,14 @@ class BearingModel:
             err = float(np.max(np.abs(r_g[free]) / scale[free])) if n_free else 0.0
             roller_err = self._roller_error(ev, w)
             fixed = np.where(free, 0.0, target - delta)        # prescription still to reach
-            unconverged = (roller_err > tol_r) & (ev.q_i + ev.q_o + ev.q_f >= floor)
-            if err < 1e-7 and not fixed.any() and not unconverged.any():
+            load = ev.q_i + ev.q_o + ev.q_f
+            unconverged = (roller_err > tol_r) & (load >= floor)
+            # Edge rollers carrying < SMALL_ROLLER_LOAD F_ref are tolerated unbalanced while
+            # their residuals add up to < SMALL_ROLLER_RESIDUAL F_ref (5x inside the outer-ring
+            # check of spec C5, 1e-5 F_ref).
+            small = unconverged & (load < SMALL_ROLLER_LOAD * f_ref)
+            if err < 1e-7 and not fixed.any() and not (unconverged & ~small).any() \
+                    and roller_err[small].sum() <= SMALL_ROLLER_RESIDUAL * f_ref:
                 return delta, w, 'converged', it, it, err
             history.append(err)
             # Give up early when the residual does not at least halve over two iterations
