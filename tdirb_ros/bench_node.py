@@ -87,7 +87,9 @@ def run_rate(rate_hz: float, seconds: float = RUN_SECONDS) -> dict:
                 sent[stamp] = time.monotonic()
                 pub_w.publish(w)
                 k += 1
-            rclpy.spin_once(bench, timeout_sec=max(0.0, min(0.0005, due + period - now)))
+            # Sleep in the wait set until the next message is due (it wakes on arriving data
+            # too): a busy loop here would take the CPU the node under test needs.
+            rclpy.spin_once(bench, timeout_sec=max(0.0, start + k * period - time.monotonic()))
         end = time.monotonic() + 2.0
         while time.monotonic() < end:
             rclpy.spin_once(bench, timeout_sec=0.01)

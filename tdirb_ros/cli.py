@@ -87,7 +87,7 @@ def build_parser() -> argparse.ArgumentParser:
     """Return the ``tdirb`` argument parser."""
     parser = _Parser(
         prog='tdirb',
-        description='Internal loads of a tapered double-inner-row roller bearing (SI units).')
+        description='Internal loads of a tapered double-inner-ring roller bearing (SI units).')
     sub = parser.add_subparsers(dest='command', required=True)
 
     solve = sub.add_parser(
