@@ -30,11 +30,11 @@ import sys
 import time
 
 from .core import BearingModel, LoadCase
+from .monitor import LEVEL_NAMES as LEVELS
 
 ROOT = Path(__file__).resolve().parents[1]
 # Paper (seed-paper.md, section 3.1 text): row-1 / row-2 raceway load and flange load at psi = 0.
 PAPER = {350e3: (89.98, 34.84, 2.769, 1.072), 650e3: (108.2, 9.148, 3.331, 0.2816)}
-LEVELS = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
 
 
 def paper_table(model: BearingModel) -> list:

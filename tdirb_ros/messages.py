@@ -28,9 +28,10 @@ from dataclasses import dataclass
 import math
 from typing import Optional, Tuple
 
-# Same bounds as the core's LoadCase (N, N m), checked here to name the message field.
-MAX_ABS_FORCE = 1e9
-MAX_ABS_TILT = 0.1        # rad
+from .core.solver import MAX_ABS_DISPLACEMENT, MAX_ABS_LOAD
+
+# The core's LoadCase bounds, checked here already so that the error names the message field.
+MAX_ABS_TILT = MAX_ABS_DISPLACEMENT[3]        # rad
 
 
 @dataclass(frozen=True)
@@ -77,9 +78,9 @@ def wrench_sample(msg) -> WrenchSample:
              'wrench.torque.y')
     error = None
     for name, value in zip(names, values):
-        error = error or _check(name, value, MAX_ABS_FORCE, 'N' if 'force' in name else 'N m')
+        error = error or _check(name, value, MAX_ABS_LOAD, 'N' if 'force' in name else 'N m')
     mz = float(t.z)
-    error = error or _check('wrench.torque.z', mz, MAX_ABS_FORCE, 'N m')
+    error = error or _check('wrench.torque.z', mz, MAX_ABS_LOAD, 'N m')
     return WrenchSample(stamp_to_ns(msg.header.stamp), msg.header.frame_id, values, mz, error)
 
 

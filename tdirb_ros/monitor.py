@@ -30,7 +30,6 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass, field, fields
 import math
-import time
 from typing import Deque, List, Optional, Tuple
 
 from .core import BearingModel, InputError, LoadCase, SolveResult, SolverOptions, SolveState
@@ -118,11 +117,6 @@ class Outcome:
     statuses: List[Status]
     tilt_source: str
     misalignment_age: Optional[float]
-
-    @property
-    def level(self) -> int:
-        """Return the worst level of the statuses."""
-        return max(s.level for s in self.statuses)
 
 
 class Pairer:
@@ -239,7 +233,6 @@ class MonitorCore:
             return Outcome(wrench, None, [Status(ERROR, f'{name}: solver', f'input rejected: '
                                                  f'{err}', s.hardware_id, self._counts())],
                            'none', age)
-        start = time.perf_counter()
         result = self.model.solve(case, start=self.state, options=SolverOptions(
             max_iterations=s.max_iterations, max_time_s=s.max_solve_time))
         source = 'misalignment' if use_tilts else 'wrench'
@@ -249,19 +242,20 @@ class MonitorCore:
         else:
             self.failed += 1
             self.state = None                  # reset the warm start after a failure
-        statuses = row_statuses(result, s) + [self._solver_status(
-            result, wrench, source, age, time.perf_counter() - start)]
+        statuses = row_statuses(result, s) + [
+            self._solver_status(result, wrench, source, age)]
         return Outcome(wrench, result, statuses, source, age)
 
     def _counts(self):
         return [('Solved', str(self.solved)), ('Failed', str(self.failed))]
 
     def _solver_status(self, result: SolveResult, wrench: WrenchSample, source: str,
-                       age: Optional[float], elapsed: float) -> Status:
+                       age: Optional[float]) -> Status:
         s = self.settings
         values = [
             ('Converged', str(result.converged)), ('Status', result.status),
-            ('Iterations', str(result.iterations)), ('Solve time (ms)', f'{elapsed * 1e3:.2f}'),
+            ('Iterations', str(result.iterations)),
+            ('Solve time (ms)', f'{result.solve_time * 1e3:.2f}'),
             ('Residual', f'{result.residual:.2e}'), ('Tilt source', source),
             ('Misalignment age (s)', 'none' if age is None else f'{age:.3f}'),
             ('Tilt x (rad)', f'{result.displacement[3]:.6g}'),

@@ -129,8 +129,14 @@ def values(status):
     return {kv.key: kv.value for kv in status.values}
 
 
+# Tests that compare values with the core's unbounded solve give the node the time for it:
+# under a loaded CI machine a cold solve can exceed the default 50 ms budget (then the node
+# rightly reports time_limit, which test_levels / the burst tests cover).
+COMPARE = {'max_solve_time': 5.0}
+
+
 def test_outputs_equal_the_core_solve(ros, paper_model):
-    executor, node, probe = ros()
+    executor, node, probe = ros(**COMPARE)
     probe.send_tilt(T0_NS + 5_000_000, 0.0, 2e-3)
     spin_until(executor, lambda: node.pairer.samples, 5.0)
     probe.send_wrench(T0_NS, mx=1e3, my=2e3, mz=3.9e6)
@@ -163,7 +169,7 @@ def test_outputs_equal_the_core_solve(ros, paper_model):
 
 
 def test_tilt_source_wrench_applies_the_moments(ros, paper_model):
-    executor, node, probe = ros(tilt_source='wrench')
+    executor, node, probe = ros(tilt_source='wrench', **COMPARE)
     probe.send_tilt(T0_NS, 0.0, 2e-3)
     probe.send_wrench(T0_NS, my=246e3)
     assert spin_until(executor, lambda: probe.outer)
