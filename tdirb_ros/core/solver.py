@@ -235,7 +235,7 @@ class BearingModel:
         free = case.free
         prescribed = np.array([0.0 if p is None else p for p in case.prescribed]) \
             * DISPLACEMENT_TO_INTERNAL
-        delta, w = self._initial_state(loads, free, prescribed, start)
+        delta, w, previous = self._initial_state(loads, free, prescribed, start)
         # Strategies in order, each bounded by opts (iterations, time); the first that
         # converges wins. (1) the fast simultaneous Newton; (2) the nested Newton, freezing
         # unresolvable rollers for the rest of the solve once near convergence; (3) the same
@@ -243,13 +243,12 @@ class BearingModel:
         spent_outer = spent_roller = 0
         # The fast path starts from the previous state itself (old prescribed values) and
         # moves the prescribed DOFs within its Newton steps, rollers following.
-        fast_delta = start.delta.copy() if start is not None and delta.shape == \
-            start.delta.shape else delta
-        out = self._newton_fast(loads, free, fast_delta, w, FAST_ITERATIONS_WARM
-                                if start is not None else FAST_ITERATIONS_COLD, delta)
+        warm = previous is not None
+        out = self._newton_fast(loads, free, previous if warm else delta, w,
+                                FAST_ITERATIONS_WARM if warm else FAST_ITERATIONS_COLD, delta)
         plans = [(delta, w, PERSISTENT_FREEZE_BELOW), (delta, w, 0.0)]
-        if start is not None:
-            cold_delta, cold_w = self._initial_state(loads, free, prescribed, None)
+        if warm:
+            cold_delta, cold_w, _ = self._initial_state(loads, free, prescribed, None)
             plans.append((cold_delta, cold_w, PERSISTENT_FREEZE_BELOW))
         for plan_delta, plan_w, persist in plans:
             if out[2].startswith('converged') or out[2] == 'time_limit':
@@ -273,10 +272,18 @@ class BearingModel:
         return -(self._t_flat.T @ ev.ring.ravel())
 
     def _initial_state(self, loads, free, prescribed, start):
+        """
+        Return the start (delta, w, previous_delta).
+
+        delta and w are the starting state with the prescribed DOFs set; previous_delta is
+        the warm start's own ring displacement (None for a cold or unusable ``start``).
+        """
         n = self.geometry.n_total
+        previous = None
         if start is not None and start.delta.shape == (5,) and start.w.shape == (n, 3) \
                 and np.all(np.isfinite(start.delta)) and np.all(np.isfinite(start.w)):
             delta = start.delta.copy()
+            previous = start.delta.copy()
             w = start.w.copy()
         else:
             # Cold start (spec 7.4): free translations 0.03 mm along the applied force.
@@ -287,7 +294,7 @@ class BearingModel:
             if norm > 0.0:
                 delta[:3] = 0.03 * force / norm
         delta[~free] = prescribed[~free]
-        return delta, w
+        return delta, w, previous
 
     def _approaches(self, rs: _RollerSet, d, w):
         """Raceway slice approaches (n, 2, n_s) and flange approach (n,), not clipped (S-11)."""
@@ -555,11 +562,7 @@ class BearingModel:
                 break
             step, d_w, du, limited = self._step(ev, r_g, free, scale, limits, fixed,
                                                 accepted=~unconverged)
-            # A roller touching one raceway only has a nearly singular A (just the
-            # regularisation resists): keep its step within what the ring does there.
-            reach = np.maximum(np.abs(du[:, :2]).max(axis=1), FAST_ROLLER_REACH)
-            d_w *= np.minimum(1.0, reach / np.maximum(np.abs(d_w[:, :2]).max(axis=1),
-                                                      1e-300))[:, None]
+            d_w = _clip_to_ring(du, d_w, FAST_ROLLER_REACH)
             # Backtrack the joint step while the ring residual grows (a roller entering or
             # leaving contact at the edge of the load zone makes the full step overshoot).
             for halving in range(FAST_HALVINGS + 1):
@@ -632,13 +635,7 @@ class BearingModel:
                 break
             iteration += 1
             step, dw, du, limited = self._step(ev, r_g, free, scale, limits * trust)
-            # Clip the predictor of each roller to the ring's own motion there: a roller that
-            # is just entering contact has a nearly singular A and would be thrown far off.
-            reach = np.maximum(np.abs(du[:, :2]).max(axis=1), 1e-6)
-            clip = np.minimum(1.0, reach / np.maximum(np.abs(dw[:, :2]).max(axis=1), 1e-300))
-            clip = np.minimum(clip, np.maximum(np.abs(du[:, 2]), reach / (0.5 * g.l_we))
-                              / np.maximum(np.abs(dw[:, 2]), 1e-300))
-            dw *= clip[:, None]
+            dw = _clip_to_ring(du, dw, 1e-6, half_length=0.5 * g.l_we)
             alpha = 1.0
             accepted = False
             for _ in range(10):                                  # Armijo on the max-norm
@@ -701,6 +698,23 @@ class BearingModel:
         m = ev.p + ev.p @ a_inv_p
         k_c = -self._t_flat.T @ (m @ self.geometry.t_matrix).reshape(-1, 5)
         return loads + self._ring_force(ev), k_c
+
+
+def _clip_to_ring(du, dw, min_reach, half_length=None):
+    """
+    Scale each roller's predicted step dw (n, 3) to at most the ring's own motion du there.
+
+    A roller touching one raceway only (or just entering contact) has a nearly singular A:
+    only the regularisation resists, and its predictor would throw it far off. Translations
+    are limited to max(|du_translation|, ``min_reach``) [mm]; with ``half_length`` [mm] the
+    tilt is limited too, to max(|du_rot|, reach / half_length).
+    """
+    reach = np.maximum(np.abs(du[:, :2]).max(axis=1), min_reach)
+    clip = np.minimum(1.0, reach / np.maximum(np.abs(dw[:, :2]).max(axis=1), 1e-300))
+    if half_length is not None:
+        clip = np.minimum(clip, np.maximum(np.abs(du[:, 2]), reach / half_length)
+                          / np.maximum(np.abs(dw[:, 2]), 1e-300))
+    return dw * clip[:, None]
 
 
 def _solve_batched(a, b):
