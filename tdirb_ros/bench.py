@@ -32,6 +32,7 @@ import time
 
 import numpy as np
 
+from .atomic import atomic_path
 from .core import BearingModel, LoadCase
 
 REPEATS = 5
@@ -181,9 +182,8 @@ def main(argv=None) -> int:
     from .bench_node import node_section
     lines += node_section()
     text = '\n'.join(lines)
-    tmp = args.output.with_name(f'.{args.output.name}.partial')
-    tmp.write_text(text)
-    os.replace(tmp, args.output)
+    with atomic_path(args.output) as tmp:
+        tmp.write_text(text)
     print(f'wrote {args.output}', file=sys.stderr)
     return 0
 

@@ -28,9 +28,9 @@ import math
 import os
 from pathlib import Path
 import sys
-import tempfile
-from typing import Iterator, Optional, Sequence, TextIO
+from typing import Iterator, Optional, Sequence
 
+from .atomic import atomic_path
 from .bag_replay import OFFLINE_MAX_SOLVE_TIME, replay, ReplayError, terminal_progress
 from .bagtools import make_bundled_bags
 from .core import (BearingModel, ConfigError, InputError, load_config, LoadCase,
@@ -433,30 +433,6 @@ def summary_row(index: int, stamp, result: Optional[SolveResult], error: str = '
     return row
 
 
-class AtomicWriter:
-    """A text file written beside its target and renamed into place only on success."""
-
-    def __init__(self, target: Path):
-        self.target = Path(target)
-        directory = self.target.parent if str(self.target.parent) else Path('.')
-        if not directory.is_dir():
-            raise UsageError(f'output directory {directory} does not exist')
-        fd, tmp = tempfile.mkstemp(prefix=f'.{self.target.name}.', suffix='.partial',
-                                   dir=directory)
-        self.tmp = Path(tmp)
-        self.handle: TextIO = os.fdopen(fd, 'w', newline='')
-
-    def commit(self) -> None:
-        self.handle.flush()
-        os.fsync(self.handle.fileno())
-        self.handle.close()
-        os.replace(self.tmp, self.target)
-
-    def abort(self) -> None:
-        self.handle.close()
-        self.tmp.unlink(missing_ok=True)
-
-
 def _progress(done: int, stream=sys.stderr) -> None:
     stream.write(f'\rtdirb batch: {done} cases solved')
     stream.flush()
@@ -466,11 +442,12 @@ def _run_batch(model: BearingModel, args) -> int:
     suffix = args.output.suffix.lower()
     if suffix not in ('.csv', '.jsonl'):
         raise UsageError(f'output must end in .csv or .jsonl, not {args.output.name!r}')
-    writer = AtomicWriter(args.output)
+    directory = args.output.parent if str(args.output.parent) else Path('.')
+    if not directory.is_dir():
+        raise UsageError(f'output directory {directory} does not exist')
     show_progress = sys.stderr.isatty()
     n_bad_input = n_not_converged = n_cases = 0
-    try:
-        out = writer.handle
+    with atomic_path(args.output) as tmp, open(tmp, 'w', newline='') as out:
         csv_out = csv.DictWriter(out, SUMMARY_COLUMNS) if suffix == '.csv' else None
         if csv_out:
             csv_out.writeheader()
@@ -500,10 +477,8 @@ def _run_batch(model: BearingModel, args) -> int:
                 _progress(n_cases)
         if show_progress:
             sys.stderr.write('\n')
-    except BaseException:
-        writer.abort()
-        raise
-    writer.commit()
+        out.flush()
+        os.fsync(out.fileno())
     print(f'tdirb batch: {n_cases} cases, {n_cases - n_bad_input - n_not_converged} converged, '
           f'{n_not_converged} not converged, {n_bad_input} bad input -> {args.output}',
           file=sys.stderr)

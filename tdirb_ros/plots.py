@@ -25,7 +25,6 @@ Rows are told apart by line style and marker, not only by colour.
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 from typing import List
 
@@ -34,6 +33,7 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .atomic import atomic_path  # noqa: E402
 from .core import SolveResult  # noqa: E402
 from .core.results import NON_CONTACT_FRACTION  # noqa: E402
 
@@ -46,10 +46,9 @@ ROW_STYLE = {0: {'linestyle': '-', 'marker': 'o', 'color': 'tab:blue', 'label': 
 def _save(fig, path: Path) -> Path:
     """Write a figure atomically (temporary file beside the target, then rename)."""
     path = Path(path)
-    tmp = path.with_name(f'.{path.name}.partial.png')
-    fig.savefig(tmp, dpi=DPI)
+    with atomic_path(path, suffix='.png') as tmp:
+        fig.savefig(tmp, dpi=DPI)
     plt.close(fig)
-    os.replace(tmp, path)
     return path
 
 
