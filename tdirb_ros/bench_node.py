@@ -137,6 +137,7 @@ def node_section(rates=(50.0, 100.0, 200.0, 400.0)) -> list:
     lines += ['', 'Latency: wrench published -> its /diagnostics received (upper bound for '
               'roller_loads/outer). "Sustained" = every wrench answered, none dropped, and the '
               'last-sixth median latency below 3x the first-sixth one (no growing backlog). '
-              f'Highest rate sustained here: {sustained if sustained else "none"} Hz.',
+              'Highest rate sustained here: '
+              + (f'{sustained:.0f} Hz.' if sustained else 'none of the rates tried.'),
               'Targets (issue 4): p99 <= 10 ms at 50 Hz; >= 200 Hz sustained.', '']
     return lines

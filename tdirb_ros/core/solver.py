@@ -15,12 +15,18 @@
 """
 Quasi-static sliced load distribution of a two-row tapered roller bearing (spec 5-7).
 
-Nested Newton (spec 7.1): for a ring displacement delta, every roller's 3x3 equilibrium
-(S-12) is solved by a damped Newton vectorised over all 2 Z rollers; the ring's free DOFs are
-moved by Newton on the condensed (Schur-complement) tangent (S-14). The ring step carries the
-roller predictor dw = -A^-1 (R_w + P T d_delta), so a warm-started roller solve usually needs
-one correction. Everything here is in N / mm / rad (see :mod:`.units`); :meth:`BearingModel.solve`
-takes and returns SI.
+:meth:`BearingModel.solve` tries, in order, until one converges (spec 7.1 allows either):
+
+1. a fast simultaneous Newton on the ring and all rollers (warm starts only): one evaluation
+   per iteration, the joint step by block elimination of the condensed tangent (S-14);
+2. the nested Newton: for a ring displacement delta every roller's 3x3 equilibrium (S-12) is
+   solved by a damped Newton vectorised over all 2 Z rollers, and the ring's free DOFs move by
+   Newton on the condensed tangent with a trust region and line search; the ring step carries
+   the roller predictor dw = -A^-1 (R_w + P T d_delta);
+3. the same without persistent freezing of unresolvable rollers, then (warm starts) from cold.
+
+Everything here is in N / mm / rad (see :mod:`.units`); :meth:`BearingModel.solve` takes and
+returns SI.
 
 Array axes: rollers ``(n,)`` with ``n = 2 Z`` (row-major, row 0 = paper row M = 1), in-plane
 vectors ``(n, 3)`` as (r, z, rot), tangents ``(n, 3, 3)``, slices ``(n, n_s)``.
