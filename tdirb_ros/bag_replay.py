@@ -23,6 +23,7 @@ target and renamed into place only when the whole input was read.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 import os
 from pathlib import Path
@@ -210,12 +211,11 @@ def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_to
                                  offered_qos_profiles=[OUTPUT_QOS])
     core = MonitorCore(model, settings)
     pairer = Pairer(settings, max_pending=1_000_000)
-    log_times = {}
 
     def emit(now_s, flush=False):
         for wrench, misalignment in pairer.ready(now_s, flush=flush):
             outcome = core.process(wrench, misalignment)
-            t_log = log_times.pop(id(wrench))
+            t_log = wrench.log_ns
             if outcome.result is not None:
                 arrays, layout = roller_arrays(outcome.result)
                 for name, values in arrays.items():
@@ -247,7 +247,7 @@ def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_to
             except (SerdeError, ValueError, AssertionError, IndexError, KeyError) as err:
                 sample = WrenchSample(t_log, '', (0.0,) * 5, 0.0,
                                       f'cannot decode message: {type(err).__name__}')
-            log_times[id(sample)] = t_log
+            sample = dataclasses.replace(sample, log_ns=t_log)
             pairer.add_wrench(sample, now_s)
             if progress:
                 progress(summary.read)

@@ -43,6 +43,7 @@ class WrenchSample:
     loads: Tuple[float, float, float, float, float]
     torque_z: float
     error: Optional[str] = None
+    log_ns: Optional[int] = None       # bag log time, set by the replay (outputs carry it)
 
 
 @dataclass(frozen=True)

@@ -105,6 +105,7 @@ class BearingMonitorNode(Node):
         self.dropped = 0
         self.last_wrench_wall: Optional[float] = None
         self.last_marker_wall = 0.0
+        self.markers: Optional[MarkerArray] = None   # built on first use, then recoloured
         self.stale_reported = False
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -263,16 +264,27 @@ class BearingMonitorNode(Node):
         if rate <= 0.0 or now - self.last_marker_wall < 1.0 / rate:
             return
         self.last_marker_wall = now
+        if self.markers is None:
+            self.markers = self._marker_template()
+        stamp = self.get_clock().now().to_msg()
+        peak = max(float(result.outer.max()), 1e-9)
+        for m, load in zip(self.markers.markers, result.outer.ravel()):
+            m.header.stamp = stamp
+            share = float(load) / peak
+            m.color.r, m.color.g, m.color.b = share, 0.2, 1.0 - share
+            m.color.a = 0.3 if load <= 0.0 else 1.0
+        self.pub_markers.publish(self.markers)
+
+    def _marker_template(self) -> MarkerArray:
+        """Return the rollers as cylinders on the pitch circle, row-major (poses never change)."""
         g = self.model.geometry
         frame = self.get_parameter('marker_frame').value
-        peak = max(float(result.outer.max()), 1e-9)
         markers = MarkerArray()
         for i in range(2):
             z_m = (1 if i == 0 else -1) * g.z_row * 1e-3
-            for j, psi in enumerate(result.azimuth):
+            for j, psi in enumerate(g.psi[:g.n_rollers]):
                 m = Marker()
                 m.header.frame_id = frame
-                m.header.stamp = self.get_clock().now().to_msg()
                 m.ns = f'row{i + 1}'
                 m.id = j
                 m.type = Marker.CYLINDER
@@ -283,11 +295,8 @@ class BearingMonitorNode(Node):
                 m.pose.orientation.w = 1.0
                 m.scale.x = m.scale.y = g.d_m * 1e-3
                 m.scale.z = g.l_we * 1e-3
-                share = float(result.outer[i, j]) / peak
-                m.color.r, m.color.g, m.color.b = share, 0.2, 1.0 - share
-                m.color.a = 0.3 if result.outer[i, j] <= 0.0 else 1.0
                 markers.markers.append(m)
-        self.pub_markers.publish(markers)
+        return markers
 
     def _check_stale(self) -> None:
         timeout = self.get_parameter('input_timeout').value

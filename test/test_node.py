@@ -342,3 +342,21 @@ def test_console_script_runs_and_stops_cleanly_on_sigterm(tmp_path):
         executor.shutdown()
         probe.node.destroy_node()
         ctx.try_shutdown()
+
+
+def test_load_zone_markers_follow_the_loads(ros):
+    from visualization_msgs.msg import MarkerArray
+    executor, node, probe = ros(tilt_source='wrench', marker_rate=100.0)
+    got = []
+    probe.node.create_subscription(MarkerArray, f'/{probe.ns}/load_zone', got.append, RELIABLE)
+    spin_until(executor, lambda: node.pub_markers.get_subscription_count() > 0, 5.0)
+    probe.send_wrench(T0_NS)
+    assert spin_until(executor, lambda: got and probe.outer)
+    markers = got[0].markers
+    assert len(markers) == 80 and markers[0].header.frame_id == 'bearing'
+    loads = np.array(probe.outer[0].data)
+    hot = int(np.argmax(loads))
+    assert markers[hot].color.r == pytest.approx(1.0)            # the most loaded is red
+    r_c = node.model.geometry.r_c * 1e-3
+    assert math.hypot(markers[5].pose.position.x, markers[5].pose.position.y) == \
+        pytest.approx(r_c)
