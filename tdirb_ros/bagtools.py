@@ -103,41 +103,39 @@ def drive_torque(wind: float) -> float:
     return rated * min(1.0, (wind / 11.4) ** 3)
 
 
+WRENCH_NOISE = (2e3, 2e3, 2e3, 500.0, 500.0, 5e3)   # sigma of Fx..Mz noise, N and N m
+TILT_NOISE = 1e-5                                    # sigma of tilt noise, rad
+
+
+def _stepped(nominals, rate_hz: float, seconds_per_step: float, seed: int) -> List[Sample]:
+    """Hold each nominal (wrench 6-tuple, tilts) for a step at rate_hz, with seeded noise."""
+    rng = np.random.default_rng(seed)
+    n = int(rate_hz * seconds_per_step)
+    out = []
+    for k, (wrench, tilt) in enumerate(nominals):
+        for i in range(n):
+            stamp = START_NS + int((k * n + i) * 1e9 / rate_hz)
+            noisy = np.array(wrench) + rng.normal(0.0, WRENCH_NOISE)
+            tilts = np.array(tilt) + rng.normal(0.0, TILT_NOISE, 2)
+            out.append(Sample(stamp, tuple(float(v) for v in noisy),
+                              tuple(float(v) for v in tilts)))
+    return out
+
+
 def paper_axial_sweep(rate_hz: float = 20.0, seconds_per_step: float = 2.0,
                       seed: int = 1) -> List[Sample]:
     """Paper case (a): Fx = 1090 kN, wind 4 -> 25 m/s (+1 m/s a step), Fz 350 -> 650 kN."""
-    rng = np.random.default_rng(seed)
-    out = []
-    n = int(rate_hz * seconds_per_step)
     winds = np.arange(4, 26)
-    for k, wind in enumerate(winds):
-        fz = 350e3 + 300e3 * k / (winds.size - 1)
-        for i in range(n):
-            stamp = START_NS + int((k * n + i) * 1e9 / rate_hz)
-            noise = rng.normal(0.0, [2e3, 2e3, 2e3, 500.0, 500.0, 5e3])   # N, N m
-            wrench = tuple(float(v) for v in np.array(
-                [1090e3, 0.0, fz, 0.0, 0.0, drive_torque(wind)]) + noise)
-            tilt = tuple(float(v) for v in rng.normal(0.0, 1e-5, 2))       # rad
-            out.append(Sample(stamp, wrench, tilt))
-    return out
+    return _stepped([((1090e3, 0.0, 350e3 + 300e3 * k / (winds.size - 1), 0.0, 0.0,
+                       drive_torque(wind)), (0.0, 0.0)) for k, wind in enumerate(winds)],
+                    rate_hz, seconds_per_step, seed)
 
 
 def paper_misalignment_sweep(rate_hz: float = 20.0, seconds_per_step: float = 1.0,
                              seed: int = 2) -> List[Sample]:
     """Paper case (b): Fx = 1090 kN, Fz = 550 kN, tilt_y 1 -> 4 mrad in 0.1 mrad steps."""
-    rng = np.random.default_rng(seed)
-    out = []
-    n = int(rate_hz * seconds_per_step)
-    gammas = np.linspace(1e-3, 4e-3, 31)
-    for k, gamma in enumerate(gammas):
-        for i in range(n):
-            stamp = START_NS + int((k * n + i) * 1e9 / rate_hz)
-            noise = rng.normal(0.0, [2e3, 2e3, 2e3, 500.0, 500.0, 5e3])
-            wrench = tuple(float(v) for v in np.array(
-                [1090e3, 0.0, 550e3, 0.0, 0.0, drive_torque(12.0)]) + noise)
-            tilt = (float(rng.normal(0.0, 1e-5)), float(gamma + rng.normal(0.0, 1e-5)))
-            out.append(Sample(stamp, wrench, tilt))
-    return out
+    return _stepped([((1090e3, 0.0, 550e3, 0.0, 0.0, drive_torque(12.0)), (0.0, gamma))
+                     for gamma in np.linspace(1e-3, 4e-3, 31)], rate_hz, seconds_per_step, seed)
 
 
 BUNDLED = {'paper_axial_sweep': paper_axial_sweep,
