@@ -58,7 +58,7 @@ MAX_ABS_DISPLACEMENT = (0.01, 0.01, 0.01, 0.1, 0.1)
 
 # Fast path (simultaneous Newton) iterations before falling back to the nested solver, and
 # its ring step limits (mm, mm, mm, rad, rad: 8x the nested solver's initial trust region).
-FAST_ITERATIONS_WARM = 12
+FAST_ITERATIONS_WARM = 25
 FAST_ITERATIONS_COLD = 0
 FAST_LIMITS = 8.0 * np.array([0.05, 0.05, 0.05, 5e-4, 5e-4])
 # Fast path: edge rollers below this load (x F_ref) may stay unbalanced while their summed
@@ -67,6 +67,8 @@ SMALL_ROLLER_LOAD = 1e-4
 SMALL_ROLLER_RESIDUAL = 2e-6
 # Halvings of a fast-path step whose ring residual grew.
 FAST_HALVINGS = 3
+FAST_SPAN = 5
+FAST_RATIO = 0.9
 # Smallest per-roller step allowed in the fast path, mm (the spec's inner step limit).
 FAST_ROLLER_REACH = 0.02
 # Ring residual (scaled) below which rollers frozen at the slicing limit stay frozen.
@@ -153,35 +155,62 @@ class _Eval:
 
 class _RollerSet:
     """
-    Per-roller constants of a set of rollers, the two raceway contacts stacked.
+    Per-roller constant matrices of a set of rollers: every evaluation is three small matmuls.
 
-    Contact axis c: 0 = inner raceway, 1 = outer raceway. With a = (n_r, n_z, 0), e3 = (0, 0, 1)
-    and the lever l_k = -s s_k (S-11), a slice vector is b_k = a + l_k e3, so every sum over
-    slices reduces to the moments (sum x, sum x s_k, sum x s_k^2) of the slice array:
-    generalised force Q a + (sum q l_k) e3 and tangent (S0, S1, S2) @ ``tangent_basis``
-    = S0 a a^T + S1 (a e3^T + e3 a^T) + S2 e3 e3^T (S-12, S-14).
+    ``approach_basis`` (n, 6, 2 n_s + 1) maps x = (u - w, w) to the raceway slice approaches
+    (inner slices, outer slices) and the flange approach before the gaps (S-11): slice k of
+    contact c has b_ck = a_c + l_k e3 with a_c = (n_c,r, n_c,z, 0) and l_k = -s s_k.
+
+    ``response_basis`` (n, 14, 24) maps the contact moments (Q_c, M_c = sum q s_k, sum q s_k^2,
+    S0..S2 = sum k (1, s_k, s_k^2) for c = i, o, then Q_f, k_f) to the ring force
+    G_i + G_f + mu Q_i f_i (3), the roller residual without regularisation (3, S-12), and the
+    tangents P and A without regularisation (9 + 9, S-14); K_c = S0 a a^T + S1 (a e^T + e a^T)
+    + S2 e e^T and grad Q_c = S0 a + S1 e with e = (0, 0, l).
     """
 
-    __slots__ = ('normal', 'lever', 'tangent_basis', 'b_f', 'bb_f', 'f_i', 'f_o')
+    __slots__ = ('approach_basis', 'response_basis', 'force_basis', 'b_f')
 
     def __init__(self, geo: Geometry):
-        n = geo.n_total
-        a = np.zeros((n, 2, 3))
-        a[:, 0, :2] = geo.n_i
-        a[:, 1, :2] = geo.n_o
-        e3 = np.zeros((n, 2, 3))
-        e3[:, :, 2] = -geo.sign[:, None]            # lever sign folded in
-        self.normal = a
-        self.lever = -geo.sign
-        aa = a[..., :, None] * a[..., None, :]
-        ae = a[..., :, None] * e3[..., None, :] + e3[..., :, None] * a[..., None, :]
-        ee = np.zeros((n, 2, 3, 3))
-        ee[..., 2, 2] = 1.0
-        self.tangent_basis = np.stack([aa, ae, ee], axis=2).reshape(n, 2, 3, 9)
-        self.b_f = geo.b_f
-        self.bb_f = geo.b_f[:, :, None] * geo.b_f[:, None, :]
-        self.f_i = geo.f_i
-        self.f_o = geo.f_o
+        n, n_s = geo.n_total, geo.s_k.size
+        mu = geo.mu
+        a_i = np.zeros((n, 3))
+        a_i[:, :2] = geo.n_i
+        a_o = np.zeros((n, 3))
+        a_o[:, :2] = geo.n_o
+        e = np.zeros((n, 3))
+        e[:, 2] = -geo.sign                                   # lever sign folded in
+        lever_k = e[:, :, None] * geo.s_k                     # (n, 3, n_s): l_k e3
+        basis = np.zeros((n, 6, 2 * n_s + 1))
+        basis[:, :3, :n_s] = a_i[:, :, None] + lever_k
+        basis[:, 3:, n_s:2 * n_s] = a_o[:, :, None] + lever_k
+        basis[:, :3, 2 * n_s] = geo.b_f
+        self.approach_basis = basis
+
+        def outer(x, y):
+            return (x[:, :, None] * y[:, None, :]).reshape(n, 9)
+
+        f_i, f_o, b_f = geo.f_i, geo.f_o, geo.b_f
+        resp = np.zeros((n, 14, 24))
+        ring_i = a_i + mu * f_i                              # per unit Q_i
+        resp[:, 0, 0:3] = ring_i                             # Q_i
+        resp[:, 1, 0:3] = e                                  # M_i
+        resp[:, 12, 0:3] = b_f                               # Q_f
+        resp[:, :, 3:6] = resp[:, :, 0:3]
+        resp[:, 3, 3:6] = -(a_o - mu * f_o)                  # Q_o
+        resp[:, 4, 3:6] = -e                                 # M_o
+        p_rows = {6: outer(a_i, a_i) + mu * outer(f_i, a_i),
+                  7: outer(a_i, e) + outer(e, a_i) + mu * outer(f_i, e),
+                  8: outer(e, e),
+                  13: outer(b_f, b_f)}
+        for row, value in p_rows.items():
+            resp[:, row, 6:15] = value
+            resp[:, row, 15:24] = -value
+        resp[:, 9, 15:24] = -(outer(a_o, a_o) - mu * outer(f_o, a_o))
+        resp[:, 10, 15:24] = -(outer(a_o, e) + outer(e, a_o) - mu * outer(f_o, e))
+        resp[:, 11, 15:24] = -outer(e, e)
+        self.response_basis = resp
+        self.force_basis = np.ascontiguousarray(resp[:, :, :6])
+        self.b_f = b_f
 
     def subset(self, idx) -> '_RollerSet':
         new = object.__new__(_RollerSet)
@@ -210,9 +239,15 @@ class BearingModel:
         self._cdl = g.c_slice * g.dl
         self._dcdl = 10.0 / 9.0 * self._cdl                 # slice tangent factor (S-14)
         self._moments = np.column_stack([np.ones_like(g.s_k), g.s_k, g.s_k ** 2])  # (n_s, 3)
-        self._crown_gap = g.h_k + g.clearance
-        self._slice_rows = np.vstack([np.ones_like(g.s_k), g.s_k])     # (2, n_s)
+        crown_gap = g.h_k + g.clearance
+        self._gaps = np.concatenate([crown_gap, crown_gap, [g.flange_gap]])   # (2 n_s + 1,)
+        self._k_reg_matrix = np.diag(g.k_reg)
         self._roller_scale = np.array([1.0, 1.0, 2.0 / g.l_we])   # spec 7.3 scaled norm
+        self._pose_map, self._pose_offset = _rest_pose(g)
+        self._axis = np.zeros((g.n_total, 3))                  # e_zeta, to the large end
+        self._axis[:, 0] = math.sin(g.alpha_m)
+        self._axis[:, 1] = -g.sign * math.cos(g.alpha_m)
+        self._flange_ratio = _flange_ratio(g)
 
     # ------------------------------------------------------------------ public API (SI)
     def solve(self, case: LoadCase, start: Optional[SolveState] = None,
@@ -251,7 +286,8 @@ class BearingModel:
         # moves the prescribed DOFs within its Newton steps, rollers following.
         warm = previous is not None
         out = self._newton_fast(loads, free, previous if warm else delta, w,
-                                FAST_ITERATIONS_WARM if warm else FAST_ITERATIONS_COLD, delta)
+                                FAST_ITERATIONS_WARM if warm else FAST_ITERATIONS_COLD, delta,
+                                opts.stall_tolerance)
         plans = [(delta, w, PERSISTENT_FREEZE_BELOW), (delta, w, 0.0)]
         if warm:
             cold_delta, cold_w, _ = self._initial_state(loads, free, prescribed, None)
@@ -264,7 +300,7 @@ class BearingModel:
             out = self._newton(loads, free, plan_delta, plan_w, opts, t0, persist)
         out = out[:3] + (out[3] + spent_outer, out[4] + spent_roller, out[5])
         delta, w, status, iterations, roller_iterations, residual = out
-        ev = self._evaluate(self._all, self._u(delta) - w, w, jacobian=False, slices=True)
+        ev = self._evaluate(self._all, self._u(delta) - w, w, jacobian=False)
         return build_result(self, case, delta, w, ev, status, iterations, roller_iterations,
                             residual, time.perf_counter() - t0)
 
@@ -272,6 +308,10 @@ class BearingModel:
     def _u(self, delta):
         """Inner-ring motion at every roller centre, u = T delta (S-10), (n, 3)."""
         return (self._t_flat @ delta).reshape(-1, 3)
+
+    def _pose(self, u):
+        """Rest pose of every roller for inner-ring motion u (see _rest_pose), (n, 3)."""
+        return (self._pose_map @ u[:, :, None])[:, :, 0] + self._pose_offset
 
     def _ring_force(self, ev: _Eval):
         """Sum over rollers of T^T g_j with g_j = -(G_i + G_f + mu Q_i f_i)  (S-13), (5,)."""
@@ -294,23 +334,21 @@ class BearingModel:
         else:
             # Cold start (spec 7.4): free translations 0.03 mm along the applied force.
             delta = np.zeros(5)
-            w = np.zeros((n, 3))
             force = np.where(free[:3], loads[:3], 0.0)
             norm = np.linalg.norm(force)
             if norm > 0.0:
                 delta[:3] = 0.03 * force / norm
         delta[~free] = prescribed[~free]
+        if previous is None:
+            w = np.zeros((n, 3))
         return delta, w, previous
 
     def _approaches(self, rs: _RollerSet, d, w):
         """Raceway slice approaches (n, 2, n_s) and flange approach (n,), not clipped (S-11)."""
-        x = np.stack([d, w], axis=1)                 # (n, 2, 3): inner uses u - w, outer w
-        coef = np.empty((x.shape[0], 2, 2))
-        coef[:, :, 0] = np.einsum('nci,nci->nc', x, rs.normal)
-        coef[:, :, 1] = rs.lever[:, None] * x[:, :, 2]
-        approach = coef @ self._slice_rows - self._crown_gap
-        d_f = np.einsum('ij,ij->i', d, rs.b_f) - self.geometry.flange_gap
-        return approach, d_f
+        x = np.concatenate([d, w], axis=1)[:, None, :]                    # (n, 1, 6)
+        full = (x @ rs.approach_basis)[:, 0, :] - self._gaps              # (n, 2 n_s + 1)
+        n_s = self._gaps.size // 2
+        return full[:, :2 * n_s].reshape(-1, 2, n_s), full[:, 2 * n_s]
 
     def _contact_law(self, approach, d_f):
         """Slice loads q and tangents k (S-6, S-14); flange load and tangent (S-8)."""
@@ -322,47 +360,36 @@ class BearingModel:
         c_f = self.geometry.c_f
         return q, self._dcdl * root, c_f * pos_f * sqrt_f, 1.5 * c_f * sqrt_f   # Eq. (15)
 
-    def _evaluate(self, rs: _RollerSet, d, w, jacobian=True, slices=False) -> _Eval:
+    def _evaluate(self, rs: _RollerSet, d, w, jacobian=True) -> _Eval:
         """
         Contact state of a set of rollers for relative motion d = u - w and roller motion w.
 
         Implements the approaches (S-11), the slice law (S-6), the flange law (S-8), the
-        roller residual (S-12) and, with ``jacobian``, the tangents P and A (S-14).
+        roller residual (S-12) and, with ``jacobian``, the tangents P and A (S-14). The slice
+        loads are kept in ``ev.load`` (inner, outer), each (n, n_s).
         """
         approach, d_f = self._approaches(rs, d, w)
         q, k, q_f, k_f = self._contact_law(approach, d_f)
         ev = self._assemble(rs, w, q, k, q_f, k_f, jacobian)
-        ev.load = (q[:, 0], q[:, 1]) if slices else None
+        ev.load = (q[:, 0], q[:, 1])
         return ev
 
     def _assemble(self, rs: _RollerSet, w, q, k, q_f, k_f, jacobian=True) -> _Eval:
         """Roller residual (S-12) and tangents (S-14) from slice and flange loads/tangents."""
-        g = self.geometry
-        mu = g.mu
-        q_moments = q @ self._moments[:, :2]         # (n, 2, 2): sum q, sum q s_k
-        gen = np.empty((w.shape[0], 2, 3))          # generalised forces G_i, G_o (S-12)
-        gen[:, :, :2] = rs.normal[:, :, :2] * q_moments[:, :, 0, None]
-        gen[:, :, 2] = rs.lever[:, None] * q_moments[:, :, 1]
-        big_q_i = q_moments[:, 0, 0]
-        big_q_o = q_moments[:, 1, 0]
-        ring = gen[:, 0] + q_f[:, None] * rs.b_f + (mu * big_q_i)[:, None] * rs.f_i
+        n = w.shape[0]
+        moments = (np.concatenate([q, k], axis=1) @ self._moments).reshape(n, 12)
+        coef = np.concatenate([moments, q_f[:, None], k_f[:, None]], axis=1)[:, None, :]
+        basis = rs.response_basis if jacobian else rs.force_basis
+        out = (coef @ basis)[:, 0, :]
         ev = _Eval()
-        ev.ring = ring
-        ev.r = ring - gen[:, 1] + (mu * big_q_o)[:, None] * rs.f_o - g.k_reg * w   # S-12
-        ev.q_i, ev.q_o, ev.q_f = big_q_i, big_q_o, q_f
+        ev.ring = out[:, 0:3]
+        ev.r = out[:, 3:6] - self.geometry.k_reg * w                       # S-12
+        ev.q_i, ev.q_o, ev.q_f = moments[:, 0], moments[:, 3], q_f
         if not jacobian:
             ev.a = ev.p = None
             return ev
-        k_moments = k @ self._moments                 # (n, 2, 3): S0, S1, S2 (S-14)
-        big_k = np.einsum('ncj,ncjk->nck', k_moments, rs.tangent_basis).reshape(-1, 2, 3, 3)
-        grad = np.empty((w.shape[0], 2, 3))                   # grad Q_i, grad Q_o
-        grad[:, :, :2] = rs.normal[:, :, :2] * k_moments[:, :, 0, None]
-        grad[:, :, 2] = rs.lever[:, None] * k_moments[:, :, 1]
-        p = big_k[:, 0] + k_f[:, None, None] * rs.bb_f \
-            + mu * rs.f_i[:, :, None] * grad[:, 0, None, :]
-        a = -p - big_k[:, 1] + mu * rs.f_o[:, :, None] * grad[:, 1, None, :]
-        a[:, [0, 1, 2], [0, 1, 2]] -= g.k_reg
-        ev.p, ev.a = p, a
+        ev.p = out[:, 6:15].reshape(n, 3, 3)
+        ev.a = out[:, 15:24].reshape(n, 3, 3) - self._k_reg_matrix
         return ev
 
     def _active_set_direction(self, rs: _RollerSet, u, w, a, r):
@@ -530,7 +557,7 @@ class BearingModel:
         d_w = -(a_inv_r + (a_inv_p @ du[:, :, None])[:, :, 0])
         return step, d_w, du, ratio > 1.0
 
-    def _newton_fast(self, loads, free, delta, w, max_iterations, target):
+    def _newton_fast(self, loads, free, delta, w, max_iterations, target, stall_tolerance):
         """
         Simultaneous Newton on the ring and all rollers, one evaluation per iteration.
 
@@ -564,11 +591,19 @@ class BearingModel:
             # Give up early when the residual does not at least halve over two iterations
             # (rollers entering contact make the undamped step crawl; the nested solver
             # handles those).
-            if it == max_iterations or (it >= 3 and err > 0.5 * history[-3]):
+            stalled = it >= FAST_SPAN and err > FAST_RATIO * history[-FAST_SPAN]
+            if stalled and err < stall_tolerance and not fixed.any() \
+                    and roller_err[unconverged].sum() <= SMALL_ROLLER_RESIDUAL * f_ref:
+                return delta, w, 'converged_stalled', it, it, err
+            if it == max_iterations or stalled:
                 break
             step, d_w, du, limited = self._step(ev, r_g, free, scale, limits, fixed,
                                                 accepted=~unconverged)
             d_w = _clip_to_ring(du, d_w, FAST_ROLLER_REACH)
+            idle = (ev.q_i == 0.0) != (ev.q_o == 0.0)         # one raceway only
+            unseated = ~idle & (ev.q_f == 0.0)
+            seat = (self._flange_ratio[unseated] * ev.q_o[unseated] / self.geometry.c_f) \
+                ** (2.0 / 3.0)
             # Backtrack the joint step while the ring residual grows (a roller entering or
             # leaving contact at the edge of the load zone makes the full step overshoot).
             for halving in range(FAST_HALVINGS + 1):
@@ -577,7 +612,14 @@ class BearingModel:
                 if not limited and halving == 0:
                     delta_try[~free] = target[~free]          # exactly, not up to rounding
                 w_try = w + alpha * d_w
-                ev_try = self._evaluate(self._all, self._u(delta_try) - w_try, w_try)
+                u_try = self._u(delta_try)
+                w_try[idle] = self._pose(u_try)[idle]
+                if seat.size:
+                    d_f = np.einsum('ij,ij->i', u_try[unseated] - w_try[unseated],
+                                    self._all.b_f[unseated]) - self.geometry.flange_gap
+                    w_try[unseated] += ((seat - d_f) / math.cos(self.geometry.mu0))[:, None] \
+                        * self._axis[unseated]
+                ev_try = self._evaluate(self._all, u_try - w_try, w_try)
                 err_try = float(np.max(np.abs((loads + self._ring_force(ev_try))[free])
                                        / scale[free])) if n_free else 0.0
                 if err_try <= err or halving == FAST_HALVINGS:
@@ -704,6 +746,38 @@ class BearingModel:
         m = ev.p + ev.p @ a_inv_p
         k_c = -self._t_flat.T @ (m @ self.geometry.t_matrix).reshape(-1, 5)
         return loads + self._ring_force(ev), k_c
+
+
+def _rest_pose(g: Geometry):
+    """
+    Linear map u -> w of the pose a roller takes when nothing loads it: w = M u + m0.
+
+    The rib just touches the large end (delta_f = 0), the roller sits midway between the
+    raceways (equal mid-slice approaches) and its tilt is half the ring's. Any pose without
+    contact is an equilibrium up to the vanishing regularisation (spec 7.3 accepts it); this one
+    is where an unloaded roller waits, so that it enters the load zone already at the rib
+    instead of sliding there from w = 0 over many damped Newton steps.
+    """
+    n = g.n_total
+    a_i = np.zeros((n, 3))
+    a_i[:, :2] = g.n_i
+    a_o = np.zeros((n, 3))
+    a_o[:, :2] = g.n_o
+    e3 = np.zeros((n, 3))
+    e3[:, 2] = 1.0
+    lhs = np.stack([g.b_f, a_i + a_o, e3], axis=1)               # (n, 3, 3)
+    rhs_u = np.stack([g.b_f, a_i, 0.5 * e3], axis=1)              # rows act on u = T delta
+    lhs_inv = np.linalg.inv(lhs)
+    pose_map = lhs_inv @ rhs_u                                    # (n, 3, 3)
+    offset = lhs_inv @ np.array([-g.flange_gap, 0.0, 0.0])        # (n, 3)
+    return pose_map, offset
+
+
+def _flange_ratio(g: Geometry):
+    """Q_f / Q_o of a balanced roller from rows 1-2 of S-12 (spec 6.1), (n,)."""
+    lhs = np.stack([g.n_i + g.mu * g.f_i[:, :2], g.b_f[:, :2]], axis=2)   # columns Q_i, Q_f
+    rhs = g.n_o - g.mu * g.f_o[:, :2]
+    return np.linalg.solve(lhs, rhs[:, :, None])[:, 1, 0]
 
 
 def _clip_to_ring(du, dw, min_reach, half_length=None):
