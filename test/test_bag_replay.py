@@ -75,14 +75,20 @@ def test_replay_outputs_match_the_core(tmp_path, paper_model, storage):
         assert [st.name for st in diag.status] == ['bearing_monitor: row 1',
                                                    'bearing_monitor: row 2',
                                                    'bearing_monitor: solver']
+    state = None
     for (_, msg), s in zip(topics['/roller_loads/outer'], samples):
         assert [(d.label, d.size, d.stride) for d in msg.layout.dim] == [('row', 2, 80),
                                                                          ('roller', 40, 40)]
-        expected = paper_model.solve(LoadCase(s.wrench[:5], (None, None, None) + s.tilt))
-        # Replay is warm-started, the reference cold: both meet the 1e-7 ring tolerance, so
-        # loads agree to 1e-5 of the peak (as in test_invariants).
-        np.testing.assert_allclose(np.asarray(msg.data).reshape(2, 40), expected.outer,
-                                   atol=1e-5 * expected.outer.max())
+        case = LoadCase(s.wrench[:5], (None, None, None) + s.tilt)
+        replayed = np.asarray(msg.data).reshape(2, 40)
+        # The same warm-started chain through the core gives the very same numbers.
+        chained = paper_model.solve(case, start=state)
+        state = chained.state
+        np.testing.assert_allclose(replayed, chained.outer, rtol=1e-12, atol=0.0)
+        # Against a cold `tdirb solve`: equal up to the edge-roller ambiguity of the friction
+        # law (3e-3 of the peak, see test_invariants.py).
+        cold = paper_model.solve(case)
+        np.testing.assert_allclose(replayed, cold.outer, atol=3e-3 * cold.outer.max())
     assert out.is_dir() and not list(tmp_path.glob('.out*'))
 
 

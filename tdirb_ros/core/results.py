@@ -21,9 +21,9 @@ row 0 is the paper's row M = 1; roller j sits at azimuth psi_0 + 2 pi j / Z from
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
-from typing import Any, Dict, List, TYPE_CHECKING
+from typing import Any, Dict, List, Optional, TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,10 +40,16 @@ NON_CONTACT_FRACTION = 1e-3
 
 @dataclass(frozen=True)
 class SolveState:
-    """Opaque warm-start state: ring displacement and roller motions (core units)."""
+    """
+    Opaque warm-start state: ring displacement and roller motions (core units).
+
+    ``cache`` holds (geometry, evaluation) of the solve that produced it, so that a warm start
+    from it by the same model skips re-evaluating this very point.
+    """
 
     delta: NDArray[np.float64]
     w: NDArray[np.float64]
+    cache: Optional[tuple] = field(default=None, repr=False, compare=False)
 
 
 @dataclass(frozen=True)
@@ -242,4 +248,4 @@ def build_result(model: 'BearingModel', case: 'LoadCase', delta, w, ev, status, 
         roller_radial=w[:, 0].reshape(shape) * MM_TO_M,
         roller_axial=w[:, 1].reshape(shape) * MM_TO_M, roller_tilt=w[:, 2].reshape(shape),
         slice_inner=slice_i, slice_outer=slice_o, pressure_inner=p_i, pressure_outer=p_o,
-        max_pressure=max_p, rows=rows, state=SolveState(delta.copy(), w.copy()))
+        max_pressure=max_p, rows=rows, state=SolveState(delta.copy(), w.copy(), (g, ev)))

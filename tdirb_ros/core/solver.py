@@ -59,7 +59,6 @@ MAX_ABS_DISPLACEMENT = (0.01, 0.01, 0.01, 0.1, 0.1)
 # Fast path (simultaneous Newton) iterations before falling back to the nested solver, and
 # its ring step limits (mm, mm, mm, rad, rad: 8x the nested solver's initial trust region).
 FAST_ITERATIONS_WARM = 25
-FAST_ITERATIONS_COLD = 0
 FAST_LIMITS = 8.0 * np.array([0.05, 0.05, 0.05, 5e-4, 5e-4])
 # Fast path: edge rollers below this load (x F_ref) may stay unbalanced while their summed
 # residual is below SMALL_ROLLER_RESIDUAL x F_ref.
@@ -68,6 +67,10 @@ SMALL_ROLLER_RESIDUAL = 2e-6
 # Halvings of a fast-path step whose ring residual grew.
 FAST_HALVINGS = 3
 FAST_SPAN = 5
+# Fast-path iteration from which a stuck light roller gets its tilt held (earlier, the
+# residual jump of the new load case itself would look like being stuck). Tried 1, 2, 3, never:
+# 3 gave the fewest evaluations on the bundled axial-sweep replay (6.5 per wrench).
+LOCK_AFTER = 3
 FAST_RATIO = 0.9
 # Smallest per-roller step allowed in the fast path, mm (the spec's inner step limit).
 FAST_ROLLER_REACH = 0.02
@@ -144,8 +147,13 @@ class SolverOptions:
 class _Eval:
     """Roller contact state for a set of rollers: residuals, loads and tangents (S-11..S-14)."""
 
-    __slots__ = ('r', 'a', 'p', 'ring', 'q_i', 'q_o', 'q_f', 'load')
-    _per_roller = ('r', 'a', 'p', 'ring', 'q_i', 'q_o', 'q_f')
+    __slots__ = ('r', 'a', 'p', 'ring', 'q_i', 'q_o', 'q_f', 'slices')
+    _per_roller = ('r', 'a', 'p', 'ring', 'q_i', 'q_o', 'q_f', 'slices')
+
+    @property
+    def load(self):
+        """Slice loads (inner, outer), each (n, n_s) [N]."""
+        return self.slices[:, 0], self.slices[:, 1]
 
     def take(self, idx, other: '_Eval') -> None:
         """Copy the per-roller arrays of ``other`` into rows ``idx`` of this state."""
@@ -285,33 +293,37 @@ class BearingModel:
         # The fast path starts from the previous state itself (old prescribed values) and
         # moves the prescribed DOFs within its Newton steps, rollers following.
         warm = previous is not None
-        out = self._newton_fast(loads, free, previous if warm else delta, w,
-                                FAST_ITERATIONS_WARM if warm else FAST_ITERATIONS_COLD, delta,
-                                opts.stall_tolerance)
+        out = None
         plans = [(delta, w, PERSISTENT_FREEZE_BELOW), (delta, w, 0.0)]
         if warm:
+            # The state's own final evaluation (same model, same point) saves the first one.
+            cached = start.cache[1] if start.cache is not None \
+                and start.cache[0] is self.geometry else None
+            out = self._newton_fast(loads, free, previous, w, FAST_ITERATIONS_WARM, delta,
+                                    opts.stall_tolerance, cached)
             cold_delta, cold_w, _ = self._initial_state(loads, free, prescribed, None)
             plans.append((cold_delta, cold_w, PERSISTENT_FREEZE_BELOW))
+
         for plan_delta, plan_w, persist in plans:
-            if out[2].startswith('converged') or out[2] == 'time_limit':
-                break
-            spent_outer += out[3]
-            spent_roller += out[4]
+            if out is not None:
+                if out[2].startswith('converged') or out[2] == 'time_limit':
+                    break
+                spent_outer += out[3]
+                spent_roller += out[4]
             out = self._newton(loads, free, plan_delta, plan_w, opts, t0, persist)
-        out = out[:3] + (out[3] + spent_outer, out[4] + spent_roller, out[5])
-        delta, w, status, iterations, roller_iterations, residual = out
-        ev = self._evaluate(self._all, self._u(delta) - w, w, jacobian=False)
-        return build_result(self, case, delta, w, ev, status, iterations, roller_iterations,
-                            residual, time.perf_counter() - t0)
+        delta, w, status, iterations, roller_iterations, residual, ev = out
+        return build_result(self, case, delta, w, ev, status, iterations + spent_outer,
+                            roller_iterations + spent_roller, residual,
+                            time.perf_counter() - t0)
 
     # ------------------------------------------------------------------ internals (N mm)
     def _u(self, delta):
         """Inner-ring motion at every roller centre, u = T delta (S-10), (n, 3)."""
         return (self._t_flat @ delta).reshape(-1, 3)
 
-    def _pose(self, u):
-        """Rest pose of every roller for inner-ring motion u (see _rest_pose), (n, 3)."""
-        return (self._pose_map @ u[:, :, None])[:, :, 0] + self._pose_offset
+    def _pose(self, u, idx=slice(None)):
+        """Rest pose of rollers ``idx`` for their inner-ring motion u (see _rest_pose), (n, 3)."""
+        return (self._pose_map[idx] @ u[:, :, None])[:, :, 0] + self._pose_offset[idx]
 
     def _ring_force(self, ev: _Eval):
         """Sum over rollers of T^T g_j with g_j = -(G_i + G_f + mu Q_i f_i)  (S-13), (5,)."""
@@ -366,12 +378,12 @@ class BearingModel:
 
         Implements the approaches (S-11), the slice law (S-6), the flange law (S-8), the
         roller residual (S-12) and, with ``jacobian``, the tangents P and A (S-14). The slice
-        loads are kept in ``ev.load`` (inner, outer), each (n, n_s).
+        loads are kept in ``ev.slices`` (n, 2, n_s).
         """
         approach, d_f = self._approaches(rs, d, w)
         q, k, q_f, k_f = self._contact_law(approach, d_f)
         ev = self._assemble(rs, w, q, k, q_f, k_f, jacobian)
-        ev.load = (q[:, 0], q[:, 1])
+        ev.slices = q
         return ev
 
     def _assemble(self, rs: _RollerSet, w, q, k, q_f, k_f, jacobian=True) -> _Eval:
@@ -426,14 +438,22 @@ class BearingModel:
         size = np.maximum(np.abs(step[:, :2]).max(axis=1) / 0.02, np.abs(step[:, 2]) / 5e-4)
         return step / np.maximum(size, 1.0)[:, None]
 
-    def _roller_error(self, ev: _Eval, w):
-        """Scaled roller residual, min of with and without regularisation (spec 7.3), (n,)."""
-        sc = self._roller_scale
-        e1 = np.abs(ev.r * sc).max(axis=1)
-        e2 = np.abs((ev.r + self.geometry.k_reg * w) * sc).max(axis=1)
-        return np.minimum(e1, e2)
+    def _roller_error(self, ev: _Eval, w, locked=None):
+        """
+        Scaled roller residual, min of with and without regularisation (spec 7.3), (n,).
 
-    def _equilibrate(self, u, w, tol, max_iterations, load_floor=0.0, frozen=None):
+        Rollers in ``locked`` (n,) bool have their tilt held: only their forces count.
+        """
+        sc = self._roller_scale
+        e1 = np.abs(ev.r * sc)
+        e2 = np.abs((ev.r + self.geometry.k_reg * w) * sc)
+        if locked is not None and locked.any():
+            e1[locked, 2] = 0.0
+            e2[locked, 2] = 0.0
+        return np.minimum(e1.max(axis=1), e2.max(axis=1))
+
+    def _equilibrate(self, u, w, tol, max_iterations, load_floor=0.0, frozen=None,
+                     locked=None, lock_below=0.0):
         """
         Damped Newton on all rollers at once for a fixed ring motion u (spec 7.3).
 
@@ -441,43 +461,46 @@ class BearingModel:
         doubling (up to 64x) after every full step that the limit cut, halving after a
         backtracked one; a roller far from equilibrium (e.g. after a large ring step) then
         needs a few iterations instead of dozens. Rollers whose total contact load is below
-        ``max(10 tol, load_floor)`` [N] are accepted as they are ("barely touching"). Rollers in
-        ``frozen`` (n,) bool are left where they are; rollers on which no descent is found are
-        added to it (their contact is narrower than a slice).
+        ``max(10 tol, load_floor)`` [N] are accepted as they are ("barely touching").
 
-        Returns (w, ev, ok, frozen, iterations): ``ok`` is False when some roller hit the
-        iteration cap; ``ev`` holds tangents at the returned w.
+        When no descent is found along the Newton direction, a roller lighter than
+        ``lock_below`` [N] gets its tilt held (``locked``: it has no moment equilibrium in
+        reach, spec 11) and only its forces are balanced; a heavier one tries the active-set
+        direction. Rollers in ``frozen`` (n,) bool are left where they are; rollers on which
+        no descent is found either way are added to it.
+
+        Returns (w, ev, ok, frozen, locked, iterations): ``ok`` is False when some roller hit
+        the iteration cap; ``ev`` holds tangents at the returned w.
         """
-        frozen = np.zeros(w.shape[0], dtype=bool) if frozen is None else frozen.copy()
+        n = w.shape[0]
+        frozen = np.zeros(n, dtype=bool) if frozen is None else frozen.copy()
+        locked = np.zeros(n, dtype=bool) if locked is None else locked.copy()
         floor = max(10.0 * tol, load_floor)
         rs = self._all
         w = w.copy()
         ev = self._evaluate(rs, u - w, w)
-        sc = self._roller_scale
-        trust = np.ones(w.shape[0])
+        trust = np.ones(n)
         for it in range(max_iterations):
-            err = self._roller_error(ev, w)
-            active = (err > tol) & (ev.q_i + ev.q_o + ev.q_f >= floor) & ~frozen
+            err = self._roller_error(ev, w, locked)
+            load = ev.q_i + ev.q_o + ev.q_f
+            active = (err > tol) & (load >= floor) & ~frozen
             if not active.any():
-                return w, ev, True, frozen, it
+                return w, ev, True, frozen, locked, it
             idx = np.nonzero(active)[0]
-            step = -_solve_batched(ev.a[idx], ev.r[idx])
-            limit = trust[idx] * np.minimum(
-                0.02 / np.maximum(np.abs(step[:, :2]).max(axis=1), 1e-300),
-                5e-4 / np.maximum(np.abs(step[:, 2]), 1e-300))
-            limited = limit < 1.0
-            step *= np.minimum(limit, 1.0)[:, None]
-            merit0 = ((ev.r[idx] * sc) ** 2).sum(axis=1)
+            step = _roller_step(ev.a[idx], ev.r[idx], locked[idx], trust[idx])
+            limited = step[1]
+            step = step[0]
+            merit0 = self._roller_merit(ev.r[idx], locked[idx])
             sub_rs = rs.subset(idx)
             alpha = np.ones(idx.size)
             pending = np.ones(idx.size, dtype=bool)
-            steepest = False
+            fallback = False
             for halving in range(2 * MAX_HALVINGS + 2):   # Armijo, factor 1/2
                 p_idx = np.nonzero(pending)[0]
                 w_try = w[idx[p_idx]] + alpha[p_idx, None] * step[p_idx]
                 rs_try = sub_rs if p_idx.size == idx.size else sub_rs.subset(p_idx)
                 ev_try = self._evaluate(rs_try, u[idx[p_idx]] - w_try, w_try)
-                merit = ((ev_try.r * sc) ** 2).sum(axis=1)
+                merit = self._roller_merit(ev_try.r, locked[idx[p_idx]])
                 ok = merit <= (1.0 - 1e-4 * alpha[p_idx]) * merit0[p_idx]
                 take = idx[p_idx[ok]]
                 w[take] = w_try[ok]
@@ -485,14 +508,25 @@ class BearingModel:
                 pending[p_idx[ok]] = False
                 if not pending.any():
                     break
-                if halving == MAX_HALVINGS and not steepest:
-                    # No descent along the Newton direction: the tangent model misses slices
-                    # that the step closes (stiffness delta^(1/9) is 0 at contact) or opens.
-                    # Re-solve with the contact set the step predicts (active-set step).
-                    steepest = True
+                if halving == MAX_HALVINGS and not fallback:
+                    fallback = True
                     stuck = idx[pending]
-                    step[pending] = self._active_set_direction(
-                        rs.subset(stuck), u[stuck], w[stuck], ev.a[stuck], ev.r[stuck])
+                    light = (load[stuck] < lock_below) & ~locked[stuck]
+                    if light.any():
+                        # Hold the tilt of light rollers and balance their forces only.
+                        locked[stuck[light]] = True
+                        where = np.nonzero(pending)[0][light]
+                        step[where] = _roller_step(ev.a[stuck[light]], ev.r[stuck[light]],
+                                                   locked[stuck[light]], trust[stuck[light]])[0]
+                        merit0[where] = self._roller_merit(ev.r[stuck[light]],
+                                                           locked[stuck[light]])
+                    if (~light).any():
+                        # No descent along the Newton direction: the tangent model misses
+                        # slices that the step closes (stiffness delta^(1/9) is 0 at contact)
+                        # or opens. Re-solve with the contact set the step predicts.
+                        heavy = stuck[~light]
+                        step[np.nonzero(pending)[0][~light]] = self._active_set_direction(
+                            rs.subset(heavy), u[heavy], w[heavy], ev.a[heavy], ev.r[heavy])
                     alpha[pending] = 1.0
                     continue
                 if halving == 2 * MAX_HALVINGS + 1:
@@ -506,9 +540,15 @@ class BearingModel:
             trust[idx[grow]] = np.minimum(trust[idx[grow]] * 2.0, 64.0)
             shrink = alpha < 1.0
             trust[idx[shrink]] = np.maximum(trust[idx[shrink]] * 0.5, 1.0)
-        err = self._roller_error(ev, w)
+        err = self._roller_error(ev, w, locked)
         active = (err > tol) & (ev.q_i + ev.q_o + ev.q_f >= floor) & ~frozen
-        return w, ev, not active.any(), frozen, max_iterations
+        return w, ev, not active.any(), frozen, locked, max_iterations
+
+    def _roller_merit(self, r, locked):
+        """Scaled squared roller residual (spec 7.3); a held tilt's moment does not count."""
+        scaled = (r * self._roller_scale) ** 2
+        scaled[locked, 2] = 0.0
+        return scaled.sum(axis=1)
 
     def _scales(self, loads):
         """Return F_ref, the ring residual scale, the roller tolerance and load floor (7.3-4)."""
@@ -520,7 +560,7 @@ class BearingModel:
         # floor (tried: 1e-6 F_ref) makes the ring residual noisy above the 1e-7 tolerance.
         return f_ref, scale, tol_r, 10.0 * tol_r
 
-    def _step(self, ev, r_g, free, scale, limits, fixed=None, accepted=None):
+    def _step(self, ev, r_g, free, scale, limits, fixed=None, accepted=None, locked=None):
         """
         Newton step of ring and rollers together by block elimination (S-14).
 
@@ -532,19 +572,20 @@ class BearingModel:
         residual (barely touching or frozen at the slicing limit: correcting it would move
         them far on their nearly singular A); they only follow the ring.
         """
-        a_inv_p = _solve_batched(ev.a, ev.p)
-        a_inv_r = _solve_batched(ev.a, ev.r)
+        a_inv = _inverse_batched(ev.a, locked)
+        a_inv_p = a_inv @ ev.p
+        a_inv_r = (a_inv @ ev.r[:, :, None])[:, :, 0]
         if accepted is not None:
             a_inv_r[accepted] = 0.0
         m = ev.p + ev.p @ a_inv_p                                   # P (I + A^-1 P)
         k_c = -self._t_flat.T @ (m @ self.geometry.t_matrix).reshape(-1, 5)
-        rhs = -r_g + self._t_flat.T @ np.einsum('nij,nj->ni', ev.p, a_inv_r).ravel()
+        rhs = -r_g + self._t_flat.T @ (ev.p @ a_inv_r[:, :, None]).ravel()
         step = np.zeros(5)
         if fixed is not None:
             step[~free] = fixed[~free]
             rhs = rhs - k_c @ step
         try:
-            step[free] = np.linalg.solve(k_c[np.ix_(free, free)], rhs[free])
+            step[free] = np.linalg.solve(k_c[free][:, free], rhs[free])
             if not np.all(np.isfinite(step)):
                 raise np.linalg.LinAlgError
         except np.linalg.LinAlgError:
@@ -557,7 +598,8 @@ class BearingModel:
         d_w = -(a_inv_r + (a_inv_p @ du[:, :, None])[:, :, 0])
         return step, d_w, du, ratio > 1.0
 
-    def _newton_fast(self, loads, free, delta, w, max_iterations, target, stall_tolerance):
+    def _newton_fast(self, loads, free, delta, w, max_iterations, target, stall_tolerance,
+                     ev=None):
         """
         Simultaneous Newton on the ring and all rollers, one evaluation per iteration.
 
@@ -571,34 +613,50 @@ class BearingModel:
         n_free = int(free.sum())
         w = w.copy()
         delta = delta.copy()
-        ev = self._evaluate(self._all, self._u(delta) - w, w)
+        if ev is None or ev.a is None:
+            ev = self._evaluate(self._all, self._u(delta) - w, w)
         history = []
+        locked = np.zeros(w.shape[0], dtype=bool)
+        previous_err = None
         for it in range(max_iterations + 1):
             r_g = loads + self._ring_force(ev)
             err = float(np.max(np.abs(r_g[free]) / scale[free])) if n_free else 0.0
-            roller_err = self._roller_error(ev, w)
             fixed = np.where(free, 0.0, target - delta)        # prescription still to reach
             load = ev.q_i + ev.q_o + ev.q_f
+            roller_err = self._roller_error(ev, w, locked)
+            # A lightly loaded roller whose residual stopped falling has no moment equilibrium
+            # in reach (its contact window is narrower than the friction couple needs, spec 11):
+            # hold its tilt and balance its forces only.
+            if previous_err is not None and it >= LOCK_AFTER:
+                light = (load >= floor) & (load < SMALL_ROLLER_LOAD * f_ref)
+                lock = light & (roller_err > tol_r) & (roller_err > 0.5 * previous_err) & ~locked
+                if lock.any():
+                    locked |= lock
+                    roller_err = self._roller_error(ev, w, locked)
+            previous_err = roller_err
             unconverged = (roller_err > tol_r) & (load >= floor)
             # Edge rollers carrying < SMALL_ROLLER_LOAD F_ref are tolerated unbalanced while
             # their residuals add up to < SMALL_ROLLER_RESIDUAL F_ref (5x inside the outer-ring
             # check of spec C5, 1e-5 F_ref).
             small = unconverged & (load < SMALL_ROLLER_LOAD * f_ref)
+            unbalanced = roller_err[small].sum() \
+                + np.abs(ev.r[locked, 2]).sum() / self.geometry.r_c     # held tilts' moments
             if err < 1e-7 and not fixed.any() and not (unconverged & ~small).any() \
-                    and roller_err[small].sum() <= SMALL_ROLLER_RESIDUAL * f_ref:
-                return delta, w, 'converged', it, it, err
+                    and unbalanced <= SMALL_ROLLER_RESIDUAL * f_ref:
+                return delta, w, 'converged', it, it, err, ev
             history.append(err)
             # Give up early when the residual does not at least halve over two iterations
             # (rollers entering contact make the undamped step crawl; the nested solver
             # handles those).
             stalled = it >= FAST_SPAN and err > FAST_RATIO * history[-FAST_SPAN]
+            left = roller_err[unconverged].sum() + unbalanced
             if stalled and err < stall_tolerance and not fixed.any() \
-                    and roller_err[unconverged].sum() <= SMALL_ROLLER_RESIDUAL * f_ref:
-                return delta, w, 'converged_stalled', it, it, err
+                    and left <= SMALL_ROLLER_RESIDUAL * f_ref:
+                return delta, w, 'converged_stalled', it, it, err, ev
             if it == max_iterations or stalled:
                 break
             step, d_w, du, limited = self._step(ev, r_g, free, scale, limits, fixed,
-                                                accepted=~unconverged)
+                                                accepted=~unconverged, locked=locked)
             d_w = _clip_to_ring(du, d_w, FAST_ROLLER_REACH)
             idle = (ev.q_i == 0.0) != (ev.q_o == 0.0)         # one raceway only
             unseated = ~idle & (ev.q_f == 0.0)
@@ -622,10 +680,11 @@ class BearingModel:
                 ev_try = self._evaluate(self._all, u_try - w_try, w_try)
                 err_try = float(np.max(np.abs((loads + self._ring_force(ev_try))[free])
                                        / scale[free])) if n_free else 0.0
-                if err_try <= err or halving == FAST_HALVINGS:
+                # A step that moves a prescription changes the problem: nothing to compare with.
+                if err_try <= err or halving == FAST_HALVINGS or fixed.any():
                     break
             delta, w, ev = delta_try, w_try, ev_try
-        return delta, w, 'fast_failed', it, it, err
+        return delta, w, 'fast_failed', it, it, err, ev
 
     def _newton(self, loads, free, delta, w, opts: SolverOptions, t0, persist_freeze=0.0):
         """
@@ -640,7 +699,7 @@ class BearingModel:
         n_free = int(free.sum())
         roller_its = 0
 
-        frozen = np.zeros(w.shape[0], dtype=bool)
+        held = (np.zeros(w.shape[0], dtype=bool),) * 2          # (frozen, tilt locked)
 
         def ring_state(delta_, w_, err_hint):
             # Near convergence, rollers frozen at the slicing limit are not iterated on again;
@@ -650,16 +709,16 @@ class BearingModel:
             nonlocal roller_its
             tol = max(tol_r, 1e-4 * err_hint * f_ref)            # inexact Newton (spec 7.3)
             u = self._u(delta_)
-            keep = frozen if err_hint < persist_freeze else None
-            w_, ev_, ok_, frozen_, its_ = self._equilibrate(u, w_, tol,
-                                                            opts.max_roller_iterations,
-                                                            load_floor, keep)
+            keep = held if err_hint < persist_freeze else (None, None)
+            w_, ev_, ok_, frozen_, locked_, its_ = self._equilibrate(
+                u, w_, tol, opts.max_roller_iterations, load_floor, keep[0], keep[1],
+                SMALL_ROLLER_LOAD * f_ref)
             roller_its += its_
             r_g = loads + self._ring_force(ev_)
             err_ = float(np.max(np.abs(r_g[free]) / scale[free])) if n_free else 0.0
-            return w_, ev_, r_g, err_, ok_ and tol <= tol_r, frozen_
+            return w_, ev_, r_g, err_, ok_ and tol <= tol_r, (frozen_, locked_)
 
-        w, ev, r_g, err, tight, frozen = ring_state(delta, w, 1.0)
+        w, ev, r_g, err, tight, held = ring_state(delta, w, 1.0)
         trust = 1.0
         history = [err]
         status = 'max_iterations'
@@ -673,7 +732,7 @@ class BearingModel:
                     status = 'rollers_not_converged'
                     break
                 iteration += 1
-                w, ev, r_g, err, tight, frozen = ring_state(delta, w, 0.0)
+                w, ev, r_g, err, tight, held = ring_state(delta, w, 0.0)
                 continue
             if iteration >= opts.max_iterations:
                 status = 'max_iterations'
@@ -682,7 +741,8 @@ class BearingModel:
                 status = 'time_limit'
                 break
             iteration += 1
-            step, dw, du, limited = self._step(ev, r_g, free, scale, limits * trust)
+            step, dw, du, limited = self._step(ev, r_g, free, scale, limits * trust,
+                                               locked=held[1])
             dw = _clip_to_ring(du, dw, 1e-6, half_length=0.5 * g.l_we)
             alpha = 1.0
             accepted = False
@@ -694,13 +754,13 @@ class BearingModel:
                 alpha *= 0.5
             if not accepted:
                 if err < opts.stall_tolerance:
-                    w, ev, r_g, err, tight, frozen = ring_state(delta, w, 0.0)
+                    w, ev, r_g, err, tight, held = ring_state(delta, w, 0.0)
                     status = 'converged_stalled'
                     break
                 # Take the smallest step anyway and shrink the trust region.
                 trust = max(trust * 0.25, 0.05)
             delta = delta + alpha * step
-            w, ev, r_g, err, tight, frozen = trial
+            w, ev, r_g, err, tight, held = trial
             if accepted and alpha == 1.0 and limited:
                 trust = min(trust * 2.0, 32.0)
             elif alpha < 1.0:
@@ -709,11 +769,11 @@ class BearingModel:
             # Stall (spec 7.4): < 10 % progress over 5 iterations while below 1e-3.
             if len(history) > 5 and err < 1e-3 and err > 0.9 * history[-6] \
                     and err < opts.stall_tolerance:
-                w, ev, r_g, err, tight, frozen = ring_state(delta, w, 0.0)
+                w, ev, r_g, err, tight, held = ring_state(delta, w, 0.0)
                 if err < opts.stall_tolerance:
                     status = 'converged_stalled'
                     break
-        return delta, w, status, iteration, roller_its, err
+        return delta, w, status, iteration, roller_its, err, ev
 
     # ------------------------------------------------------------------ checks / tests
     def ring_residual(self, delta_si: Sequence[float], loads_si: Sequence[float] = (0,) * 5,
@@ -741,7 +801,7 @@ class BearingModel:
         loads = np.asarray(loads_si, dtype=float) * LOAD_TO_INTERNAL
         n = self.geometry.n_total
         w0 = start.w.copy() if start is not None else np.zeros((n, 3))
-        w, ev, _, _, _ = self._equilibrate(self._u(delta), w0, 1e-9, 200)
+        w, ev, _, _, _, _ = self._equilibrate(self._u(delta), w0, 1e-9, 200)
         a_inv_p = _solve_batched(ev.a, ev.p)
         m = ev.p + ev.p @ a_inv_p
         k_c = -self._t_flat.T @ (m @ self.geometry.t_matrix).reshape(-1, 5)
@@ -780,6 +840,24 @@ def _flange_ratio(g: Geometry):
     return np.linalg.solve(lhs, rhs[:, :, None])[:, 1, 0]
 
 
+def _roller_step(a, r, locked, trust):
+    """
+    Newton step -A^-1 R of each roller (n, 3), limited to trust x (0.02 mm, 5e-4 rad) (7.3).
+
+    Rollers in ``locked`` keep their tilt: their step solves the translational 2x2 block.
+    Returns (step, limited).
+    """
+    step = -_solve_batched(a, r)
+    if locked.any():
+        step[locked, :2] = -_solve_batched(a[locked, :2, :2], r[locked, :2])
+        step[locked, 2] = 0.0
+    limit = trust * np.minimum(
+        0.02 / np.maximum(np.abs(step[:, :2]).max(axis=1), 1e-300),
+        5e-4 / np.maximum(np.abs(step[:, 2]), 1e-300))
+    step *= np.minimum(limit, 1.0)[:, None]
+    return step, limit < 1.0
+
+
 def _clip_to_ring(du, dw, min_reach, half_length=None):
     """
     Scale each roller's predicted step dw (n, 3) to at most the ring's own motion du there.
@@ -797,12 +875,53 @@ def _clip_to_ring(du, dw, min_reach, half_length=None):
     return dw * clip[:, None]
 
 
-def _solve_batched(a, b):
+def _adjugate_tables():
+    """Index tables of the adjugate of a flattened 3x3 a: adj = a[p1] a[p2] - a[m1] a[m2]."""
+    p1, p2, m1, m2 = [], [], [], []
+    for i in range(3):
+        for j in range(3):           # inverse[i][j] = cofactor[j][i] / det
+            r1, r2, c1, c2 = (j + 1) % 3, (j + 2) % 3, (i + 1) % 3, (i + 2) % 3
+            p1.append(3 * r1 + c1)
+            p2.append(3 * r2 + c2)
+            m1.append(3 * r1 + c2)
+            m2.append(3 * r2 + c1)
+    return tuple(np.array(t) for t in (p1, p2, m1, m2))
+
+
+_ADJ = _adjugate_tables()
+
+
+def _inverse_batched(a, locked=None):
     """
-    Solve A x = b for a stack of 3x3 A; b is (n, 3) or (n, 3, k).
+    Inverse of a stack of 3x3 matrices (n, 3, 3) by the adjugate (one vectorised pass).
 
     A roller matrix can be numerically singular (a near-rigid rib next to the 1e-3 N/mm
-    regularisation); those rollers fall back to the least-squares solution.
+    regularisation); those rollers get the pseudo-inverse. Rows in ``locked`` (n,) bool get
+    the inverse of their translational 2x2 block, padded with zeros (tilt held).
+    """
+    if locked is not None and locked.any():
+        a = a.copy()
+        a[locked, 2, :2] = a[locked, :2, 2] = 0.0
+        a[locked, 2, 2] = 1.0
+        inv = _inverse_batched(a)
+        inv[locked, 2, 2] = 0.0
+        return inv
+    f = a.reshape(-1, 9)
+    adj = f[:, _ADJ[0]] * f[:, _ADJ[1]] - f[:, _ADJ[2]] * f[:, _ADJ[3]]
+    det = np.einsum('ij,ij->i', f[:, :3], adj[:, [0, 3, 6]])
+    with np.errstate(divide='ignore', invalid='ignore'):
+        inv = adj / det[:, None]
+    bad = ~np.isfinite(inv).all(axis=1)
+    if bad.any():
+        inv[bad] = np.linalg.pinv(a[bad]).reshape(-1, 9)
+    return inv.reshape(-1, 3, 3)
+
+
+def _solve_batched(a, b):
+    """
+    Solve A x = b for a stack of 3x3 A; b is (n, 3) or (n, 3, k) (LU, backward stable).
+
+    Rollers whose matrix is numerically singular fall back to the least-squares solution.
     """
     vector = b.ndim == 2
     rhs = b[:, :, None] if vector else b
