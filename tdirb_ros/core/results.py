@@ -43,8 +43,9 @@ class SolveState:
     """
     Opaque warm-start state: ring displacement and roller motions (core units).
 
-    ``cache`` holds (geometry, evaluation) of the solve that produced it, so that a warm start
-    from it by the same model skips re-evaluating this very point.
+    ``cache`` holds what the solver knew at this point (its geometry, the evaluation there, the
+    loads and control of the case), so that a warm start from it by the same model skips
+    re-evaluating this very point and can step from this case to the next.
     """
 
     delta: NDArray[np.float64]
@@ -202,7 +203,7 @@ def hertz_pressure(line_load, r_eq, e_star):
 
 
 def build_result(model: 'BearingModel', case: 'LoadCase', delta, w, ev, status, iterations,
-                 roller_iterations, residual, solve_time) -> SolveResult:
+                 roller_iterations, residual, solve_time, cache=None) -> SolveResult:
     """Assemble a :class:`SolveResult` (SI) from the final core state."""
     g = model.geometry
     z = g.n_rollers
@@ -248,4 +249,4 @@ def build_result(model: 'BearingModel', case: 'LoadCase', delta, w, ev, status, 
         roller_radial=w[:, 0].reshape(shape) * MM_TO_M,
         roller_axial=w[:, 1].reshape(shape) * MM_TO_M, roller_tilt=w[:, 2].reshape(shape),
         slice_inner=slice_i, slice_outer=slice_o, pressure_inner=p_i, pressure_outer=p_o,
-        max_pressure=max_p, rows=rows, state=SolveState(delta.copy(), w.copy(), (g, ev)))
+        max_pressure=max_p, rows=rows, state=SolveState(delta.copy(), w.copy(), cache))

@@ -18,12 +18,19 @@ Quasi-static sliced load distribution of a two-row tapered roller bearing (spec 
 :meth:`BearingModel.solve` tries, in order, until one converges (spec 7.1 allows either):
 
 1. a fast simultaneous Newton on the ring and all rollers (warm starts only): one evaluation
-   per iteration, the joint step by block elimination of the condensed tangent (S-14);
+   per iteration, the joint step by block elimination of the condensed tangent (S-14); then
+   the same in two half steps from the previous case to this one;
 2. the nested Newton: for a ring displacement delta every roller's 3x3 equilibrium (S-12) is
    solved by a damped Newton vectorised over all 2 Z rollers, and the ring's free DOFs move by
    Newton on the condensed tangent with a trust region and line search; the ring step carries
-   the roller predictor dw = -A^-1 (R_w + P T d_delta);
-3. the same without persistent freezing of unresolvable rollers, then (warm starts) from cold.
+   the roller predictor dw = -A^-1 (R_w + P T d_delta). After a failed warm fast path it runs
+   from cold first, then from the warm state.
+
+Both paths share three devices for rollers at the edge of the load zone: a roller touching one
+raceway only restarts from its rest pose at the rib (fast path), a loaded roller off its rib
+is seated on it with the rib load a balanced roller would have (fast path), and a light roller
+with no moment equilibrium in reach (the friction couple needs a wider contact than it has,
+spec 11) gets its tilt held and only its forces balanced.
 
 Everything here is in N / mm / rad (see :mod:`.units`); :meth:`BearingModel.solve` takes and
 returns SI.
@@ -59,6 +66,10 @@ MAX_ABS_DISPLACEMENT = (0.01, 0.01, 0.01, 0.1, 0.1)
 # Fast path (simultaneous Newton) iterations before falling back to the nested solver, and
 # its ring step limits (mm, mm, mm, rad, rad: 8x the nested solver's initial trust region).
 FAST_ITERATIONS_WARM = 25
+# A warm start the fast path cannot bridge in one go is retried in this many equal steps
+# before the nested Newton (fewest evaluations on the replay and stream sweeps; (2, 4) cost
+# more on the case (b) sweep and gained nothing).
+CONTINUATION_STEPS = (2,)
 FAST_LIMITS = 8.0 * np.array([0.05, 0.05, 0.05, 5e-4, 5e-4])
 # Fast path: edge rollers below this load (x F_ref) may stay unbalanced while their summed
 # residual is below SMALL_ROLLER_RESIDUAL x F_ref.
@@ -67,10 +78,12 @@ SMALL_ROLLER_RESIDUAL = 2e-6
 # Halvings of a fast-path step whose ring residual grew.
 FAST_HALVINGS = 3
 FAST_SPAN = 5
-# Fast-path iteration from which a stuck light roller gets its tilt held (earlier, the
-# residual jump of the new load case itself would look like being stuck). Tried 1, 2, 3, never:
-# 3 gave the fewest evaluations on the bundled axial-sweep replay (6.5 per wrench).
+# Fast path: a stuck light roller gets its tilt held from this iteration on and once the
+# scaled ring residual is below LOCK_BELOW (earlier, the residual jump of the new load case
+# itself looks like being stuck). Tried 1, 2, 3, never and 1e-5..1: these gave the fewest
+# evaluations on the bundled axial-sweep replay and the case (b) sweep.
 LOCK_AFTER = 3
+LOCK_BELOW = 1e-3
 FAST_RATIO = 0.9
 # Smallest per-roller step allowed in the fast path, mm (the spec's inner step limit).
 FAST_ROLLER_REACH = 0.02
@@ -176,7 +189,7 @@ class _RollerSet:
     + S2 e e^T and grad Q_c = S0 a + S1 e with e = (0, 0, l).
     """
 
-    __slots__ = ('approach_basis', 'response_basis', 'force_basis', 'b_f')
+    __slots__ = ('approach_basis', 'response_basis', 'force_basis', 'b_f', 'per_row')
 
     def __init__(self, geo: Geometry):
         n, n_s = geo.n_total, geo.s_k.size
@@ -219,12 +232,26 @@ class _RollerSet:
         self.response_basis = resp
         self.force_basis = np.ascontiguousarray(resp[:, :, :6])
         self.b_f = b_f
+        # The bases differ only between the two rows (azimuth enters through T, not here):
+        # for the whole bearing, one matmul per row instead of one per roller.
+        z = n // 2
+        self.per_row = tuple(np.ascontiguousarray(b[::z]) for b in
+                             (self.approach_basis, self.response_basis, self.force_basis))
 
     def subset(self, idx) -> '_RollerSet':
         new = object.__new__(_RollerSet)
-        for name in self.__slots__:
+        for name in ('approach_basis', 'response_basis', 'force_basis', 'b_f'):
             setattr(new, name, getattr(self, name)[idx])
+        new.per_row = None
         return new
+
+    def apply(self, which: int, x):
+        """Return x (n, k) times basis ``which`` (0 approach, 1 response, 2 force), (n, m)."""
+        if self.per_row is not None:
+            basis = self.per_row[which]
+            return (x.reshape(2, -1, x.shape[1]) @ basis).reshape(x.shape[0], basis.shape[2])
+        basis = (self.approach_basis, self.response_basis, self.force_basis)[which]
+        return (x[:, None, :] @ basis)[:, 0, :]
 
 
 class BearingModel:
@@ -244,6 +271,7 @@ class BearingModel:
         g = self.geometry
         self._all = _RollerSet(g)
         self._t_flat = g.t_matrix.reshape(-1, 5)          # (3n, 5) for u = T delta, T^T g
+        self._t_flat_t = np.ascontiguousarray(self._t_flat.T)
         self._cdl = g.c_slice * g.dl
         self._dcdl = 10.0 / 9.0 * self._cdl                 # slice tangent factor (S-14)
         self._moments = np.column_stack([np.ones_like(g.s_k), g.s_k, g.s_k ** 2])  # (n_s, 3)
@@ -251,6 +279,7 @@ class BearingModel:
         self._gaps = np.concatenate([crown_gap, crown_gap, [g.flange_gap]])   # (2 n_s + 1,)
         self._k_reg_matrix = np.diag(g.k_reg)
         self._roller_scale = np.array([1.0, 1.0, 2.0 / g.l_we])   # spec 7.3 scaled norm
+        self._k_reg_scaled = g.k_reg * self._roller_scale
         self._pose_map, self._pose_offset = _rest_pose(g)
         self._axis = np.zeros((g.n_total, 3))                  # e_zeta, to the large end
         self._axis[:, 0] = math.sin(g.alpha_m)
@@ -286,10 +315,11 @@ class BearingModel:
             * DISPLACEMENT_TO_INTERNAL
         delta, w, previous = self._initial_state(loads, free, prescribed, start)
         # Strategies in order, each bounded by opts (iterations, time); the first that
-        # converges wins. (1) the fast simultaneous Newton; (2) the nested Newton, freezing
-        # unresolvable rollers for the rest of the solve once near convergence; (3) the same
-        # without that (one random case needs it); (4) for a warm start, all over from cold.
-        spent_outer = spent_roller = 0
+        # converges wins. Warm: (1) the fast simultaneous Newton, (2) the same in two half
+        # steps from the previous case, (3) the nested Newton from cold, then from the warm
+        # state. Cold: the nested Newton, freezing unresolvable rollers for the rest of the
+        # solve once near convergence, then without that (one random case needs it).
+        spent = np.zeros(2, dtype=int)         # outer and roller iterations of every strategy
         # The fast path starts from the previous state itself (old prescribed values) and
         # moves the prescribed DOFs within its Newton steps, rollers following.
         warm = previous is not None
@@ -297,24 +327,29 @@ class BearingModel:
         plans = [(delta, w, PERSISTENT_FREEZE_BELOW), (delta, w, 0.0)]
         if warm:
             # The state's own final evaluation (same model, same point) saves the first one.
-            cached = start.cache[1] if start.cache is not None \
+            cache = start.cache if start.cache is not None \
                 and start.cache[0] is self.geometry else None
             out = self._newton_fast(loads, free, previous, w, FAST_ITERATIONS_WARM, delta,
-                                    opts.stall_tolerance, cached)
+                                    opts.stall_tolerance, cache and cache[1])
+            spent += out[3:5]
+            if not out[2].startswith('converged') and CONTINUATION_STEPS and cache is not None \
+                    and np.array_equal(cache[3], free):
+                out = self._continuation(loads, delta, free, previous, w, cache, opts)
+                spent += out[3:5]
             cold_delta, cold_w, _ = self._initial_state(loads, free, prescribed, None)
-            plans.append((cold_delta, cold_w, PERSISTENT_FREEZE_BELOW))
-
+            # After a failed fast path the nested Newton runs from cold first: a warm state
+            # that defeated the fast path tends to mislead it too (3 -> 4 mrad in case (b):
+            # 16 s from warm, 47 ms from cold); the warm nested runs come after.
+            plans.insert(0, (cold_delta, cold_w, PERSISTENT_FREEZE_BELOW))
         for plan_delta, plan_w, persist in plans:
-            if out is not None:
-                if out[2].startswith('converged') or out[2] == 'time_limit':
-                    break
-                spent_outer += out[3]
-                spent_roller += out[4]
+            if out is not None and (out[2].startswith('converged') or out[2] == 'time_limit'):
+                break
             out = self._newton(loads, free, plan_delta, plan_w, opts, t0, persist)
-        delta, w, status, iterations, roller_iterations, residual, ev = out
-        return build_result(self, case, delta, w, ev, status, iterations + spent_outer,
-                            roller_iterations + spent_roller, residual,
-                            time.perf_counter() - t0)
+            spent += out[3:5]
+        delta, w, status, _, _, residual, ev = out
+        cache = (self.geometry, ev, loads, free, delta.copy())
+        return build_result(self, case, delta, w, ev, status, int(spent[0]), int(spent[1]),
+                            residual, time.perf_counter() - t0, cache)
 
     # ------------------------------------------------------------------ internals (N mm)
     def _u(self, delta):
@@ -327,7 +362,7 @@ class BearingModel:
 
     def _ring_force(self, ev: _Eval):
         """Sum over rollers of T^T g_j with g_j = -(G_i + G_f + mu Q_i f_i)  (S-13), (5,)."""
-        return -(self._t_flat.T @ ev.ring.ravel())
+        return -(self._t_flat_t @ ev.ring.reshape(-1))
 
     def _initial_state(self, loads, free, prescribed, start):
         """
@@ -357,8 +392,7 @@ class BearingModel:
 
     def _approaches(self, rs: _RollerSet, d, w):
         """Raceway slice approaches (n, 2, n_s) and flange approach (n,), not clipped (S-11)."""
-        x = np.concatenate([d, w], axis=1)[:, None, :]                    # (n, 1, 6)
-        full = (x @ rs.approach_basis)[:, 0, :] - self._gaps              # (n, 2 n_s + 1)
+        full = rs.apply(0, np.concatenate([d, w], axis=1)) - self._gaps  # (n, 2 n_s + 1)
         n_s = self._gaps.size // 2
         return full[:, :2 * n_s].reshape(-1, 2, n_s), full[:, 2 * n_s]
 
@@ -389,10 +423,11 @@ class BearingModel:
     def _assemble(self, rs: _RollerSet, w, q, k, q_f, k_f, jacobian=True) -> _Eval:
         """Roller residual (S-12) and tangents (S-14) from slice and flange loads/tangents."""
         n = w.shape[0]
-        moments = (np.concatenate([q, k], axis=1) @ self._moments).reshape(n, 12)
-        coef = np.concatenate([moments, q_f[:, None], k_f[:, None]], axis=1)[:, None, :]
-        basis = rs.response_basis if jacobian else rs.force_basis
-        out = (coef @ basis)[:, 0, :]
+        n_s = q.shape[2]
+        moments = (np.concatenate([q, k], axis=1).reshape(-1, n_s) @ self._moments) \
+            .reshape(n, 12)
+        coef = np.concatenate([moments, q_f[:, None], k_f[:, None]], axis=1)
+        out = rs.apply(1 if jacobian else 2, coef)
         ev = _Eval()
         ev.ring = out[:, 0:3]
         ev.r = out[:, 3:6] - self.geometry.k_reg * w                       # S-12
@@ -444,9 +479,9 @@ class BearingModel:
 
         Rollers in ``locked`` (n,) bool have their tilt held: only their forces count.
         """
-        sc = self._roller_scale
-        e1 = np.abs(ev.r * sc)
-        e2 = np.abs((ev.r + self.geometry.k_reg * w) * sc)
+        scaled = ev.r * self._roller_scale
+        e1 = np.abs(scaled)
+        e2 = np.abs(scaled + self._k_reg_scaled * w)
         if locked is not None and locked.any():
             e1[locked, 2] = 0.0
             e2[locked, 2] = 0.0
@@ -513,6 +548,8 @@ class BearingModel:
                     stuck = idx[pending]
                     light = (load[stuck] < lock_below) & ~locked[stuck]
                     if light.any():
+                        light[light] = self._couple_out_of_reach(ev, stuck[light])
+                    if light.any():
                         # Hold the tilt of light rollers and balance their forces only.
                         locked[stuck[light]] = True
                         where = np.nonzero(pending)[0][light]
@@ -544,6 +581,21 @@ class BearingModel:
         active = (err > tol) & (ev.q_i + ev.q_o + ev.q_f >= floor) & ~frozen
         return w, ev, not active.any(), frozen, locked, max_iterations
 
+    def _couple_out_of_reach(self, ev: _Eval, idx):
+        """
+        Whether rollers ``idx`` lack a moment equilibrium at their present contact (k,) bool.
+
+        With Q_i ~ Q_o = Q, the moment row of S-12 asks M_o - M_i ~ 2 mu h_D Q of the raceway
+        slices; those can give at most Q times the span between the outermost loaded slices.
+        A roller whose contact spans less cannot balance the friction couple (spec 11): its
+        tilt is held instead. Without friction every roller can balance.
+        """
+        g = self.geometry
+        loaded = (ev.slices[idx] > 0.0).any(axis=1)                      # (k, n_s)
+        span = np.where(loaded, g.s_k, -np.inf).max(axis=1) \
+            - np.where(loaded, g.s_k, np.inf).min(axis=1)
+        return span < 2.0 * g.mu * g.h_d
+
     def _roller_merit(self, r, locked):
         """Scaled squared roller residual (spec 7.3); a held tilt's moment does not count."""
         scaled = (r * self._roller_scale) ** 2
@@ -574,29 +626,56 @@ class BearingModel:
         """
         a_inv = _inverse_batched(ev.a, locked)
         a_inv_p = a_inv @ ev.p
-        a_inv_r = (a_inv @ ev.r[:, :, None])[:, :, 0]
+        a_inv_r = a_inv @ ev.r[:, :, None]                          # (n, 3, 1)
         if accepted is not None:
             a_inv_r[accepted] = 0.0
         m = ev.p + ev.p @ a_inv_p                                   # P (I + A^-1 P)
-        k_c = -self._t_flat.T @ (m @ self.geometry.t_matrix).reshape(-1, 5)
-        rhs = -r_g + self._t_flat.T @ (ev.p @ a_inv_r[:, :, None]).ravel()
+        t_t = self._t_flat_t
+        k_c = -(t_t @ (m @ self.geometry.t_matrix).reshape(-1, 5))
+        rhs = (t_t @ (ev.p @ a_inv_r).reshape(-1)) - r_g
         step = np.zeros(5)
         if fixed is not None:
             step[~free] = fixed[~free]
-            rhs = rhs - k_c @ step
+            rhs -= k_c @ step
         try:
             step[free] = np.linalg.solve(k_c[free][:, free], rhs[free])
-            if not np.all(np.isfinite(step)):
+            if not np.isfinite(step).all():
                 raise np.linalg.LinAlgError
         except np.linalg.LinAlgError:
             # No stiffness yet (nothing in contact): push along the unbalanced load.
             step[free] = r_g[free] / scale[free]
-        ratio = np.max(np.abs(step) / limits)
+        ratio = (np.abs(step) / limits).max()
         if ratio > 1.0:
             step /= ratio
         du = self._u(step)
-        d_w = -(a_inv_r + (a_inv_p @ du[:, :, None])[:, :, 0])
+        d_w = -(a_inv_r + a_inv_p @ du[:, :, None])[:, :, 0]
         return step, d_w, du, ratio > 1.0
+
+    def _continuation(self, loads, target, free, delta, w, cache, opts):
+        """
+        Fast path in 2, then 4 equal steps from the previous case to this one.
+
+        For a jump the linear predictor cannot bridge (rollers entering or leaving contact
+        over a large change of load or prescribed tilt). Returns the fast-path tuple of the
+        last step; its iteration counts are the sum over all steps tried.
+        """
+        _, ev0, loads0, _, target0 = cache
+        its = 0
+        out = None
+        for parts in CONTINUATION_STEPS:
+            d, w_k, ev = delta, w, ev0
+            for k in range(1, parts + 1):
+                t = k / parts
+                out = self._newton_fast(loads0 + t * (loads - loads0), free, d, w_k,
+                                        FAST_ITERATIONS_WARM, target0 + t * (target - target0),
+                                        opts.stall_tolerance, ev)
+                its += out[3]
+                if not out[2].startswith('converged'):
+                    break
+                d, w_k, ev = out[0], out[1], out[6]
+            if out[2].startswith('converged'):
+                break
+        return out[:3] + (its, its) + out[5:]
 
     def _newton_fast(self, loads, free, delta, w, max_iterations, target, stall_tolerance,
                      ev=None):
@@ -627,9 +706,11 @@ class BearingModel:
             # A lightly loaded roller whose residual stopped falling has no moment equilibrium
             # in reach (its contact window is narrower than the friction couple needs, spec 11):
             # hold its tilt and balance its forces only.
-            if previous_err is not None and it >= LOCK_AFTER:
+            if previous_err is not None and it >= LOCK_AFTER and err < LOCK_BELOW:
                 light = (load >= floor) & (load < SMALL_ROLLER_LOAD * f_ref)
                 lock = light & (roller_err > tol_r) & (roller_err > 0.5 * previous_err) & ~locked
+                if lock.any():
+                    lock[lock] = self._couple_out_of_reach(ev, np.nonzero(lock)[0])
                 if lock.any():
                     locked |= lock
                     roller_err = self._roller_error(ev, w, locked)
@@ -641,9 +722,11 @@ class BearingModel:
             small = unconverged & (load < SMALL_ROLLER_LOAD * f_ref)
             unbalanced = roller_err[small].sum() \
                 + np.abs(ev.r[locked, 2]).sum() / self.geometry.r_c     # held tilts' moments
-            if err < 1e-7 and not fixed.any() and not (unconverged & ~small).any() \
-                    and unbalanced <= SMALL_ROLLER_RESIDUAL * f_ref:
-                return delta, w, 'converged', it, it, err, ev
+            if err < 1e-7 and not fixed.any() and not (unconverged & ~small).any():
+                if unbalanced <= SMALL_ROLLER_RESIDUAL * f_ref:
+                    return delta, w, 'converged', it, it, err, ev
+                if not unconverged.any():
+                    break        # only held tilts are left unbalanced: iterating cannot help
             history.append(err)
             # Give up early when the residual does not at least halve over two iterations
             # (rollers entering contact make the undamped step crawl; the nested solver
@@ -875,20 +958,22 @@ def _clip_to_ring(du, dw, min_reach, half_length=None):
     return dw * clip[:, None]
 
 
-def _adjugate_tables():
-    """Index tables of the adjugate of a flattened 3x3 a: adj = a[p1] a[p2] - a[m1] a[m2]."""
-    p1, p2, m1, m2 = [], [], [], []
+def _adjugate_index():
+    """
+    Gather index of the adjugate of a flattened 3x3 a: adj = a[i0] a[i1] - a[i2] a[i3].
+
+    Returned as one (36,) index into the 9 entries, rows i0..i3 of 9 each.
+    """
+    rows = [[], [], [], []]
     for i in range(3):
         for j in range(3):           # inverse[i][j] = cofactor[j][i] / det
             r1, r2, c1, c2 = (j + 1) % 3, (j + 2) % 3, (i + 1) % 3, (i + 2) % 3
-            p1.append(3 * r1 + c1)
-            p2.append(3 * r2 + c2)
-            m1.append(3 * r1 + c2)
-            m2.append(3 * r2 + c1)
-    return tuple(np.array(t) for t in (p1, p2, m1, m2))
+            for row, k in zip(rows, (3 * r1 + c1, 3 * r2 + c2, 3 * r1 + c2, 3 * r2 + c1)):
+                row.append(k)
+    return np.array(rows).ravel()
 
 
-_ADJ = _adjugate_tables()
+_ADJ = _adjugate_index()
 
 
 def _inverse_batched(a, locked=None):
@@ -907,12 +992,13 @@ def _inverse_batched(a, locked=None):
         inv[locked, 2, 2] = 0.0
         return inv
     f = a.reshape(-1, 9)
-    adj = f[:, _ADJ[0]] * f[:, _ADJ[1]] - f[:, _ADJ[2]] * f[:, _ADJ[3]]
-    det = np.einsum('ij,ij->i', f[:, :3], adj[:, [0, 3, 6]])
+    g = f[:, _ADJ].reshape(-1, 4, 9)
+    adj = g[:, 0] * g[:, 1] - g[:, 2] * g[:, 3]
+    det = (f[:, :3] * adj[:, ::3]).sum(axis=1)
     with np.errstate(divide='ignore', invalid='ignore'):
         inv = adj / det[:, None]
-    bad = ~np.isfinite(inv).all(axis=1)
-    if bad.any():
+    if not np.isfinite(det).all() or not det.all():
+        bad = ~np.isfinite(inv).all(axis=1)
         inv[bad] = np.linalg.pinv(a[bad]).reshape(-1, 9)
     return inv.reshape(-1, 3, 3)
 
