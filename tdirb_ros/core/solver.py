@@ -596,6 +596,10 @@ class BearingModel:
             - np.where(loaded, g.s_k, np.inf).min(axis=1)
         return span < 2.0 * g.mu * g.h_d
 
+    def _held_moment(self, ev: _Eval, locked):
+        """Summed moment residual of the tilt-held rollers over r_C, as a force [N]."""
+        return float(np.abs(ev.r[locked, 2]).sum()) / self.geometry.r_c if locked.any() else 0.0
+
     def _roller_merit(self, r, locked):
         """Scaled squared roller residual (spec 7.3); a held tilt's moment does not count."""
         scaled = (r * self._roller_scale) ** 2
@@ -688,8 +692,9 @@ class BearingModel:
         ``max_iterations`` (the caller then runs the robust nested Newton from the start).
         """
         f_ref, scale, tol_r, floor = self._scales(loads)
-        limits = FAST_LIMITS
-        n_free = int(free.sum())
+        inv_scale = np.where(free, 1.0 / scale, 0.0)      # scaled residual of the free DOFs
+        small_load = SMALL_ROLLER_LOAD * f_ref
+        budget = SMALL_ROLLER_RESIDUAL * f_ref
         w = w.copy()
         delta = delta.copy()
         if ev is None or ev.a is None:
@@ -699,52 +704,54 @@ class BearingModel:
         previous_err = None
         for it in range(max_iterations + 1):
             r_g = loads + self._ring_force(ev)
-            err = float(np.max(np.abs(r_g[free]) / scale[free])) if n_free else 0.0
+            err = float((np.abs(r_g) * inv_scale).max())
             fixed = np.where(free, 0.0, target - delta)        # prescription still to reach
+            moving = bool(fixed.any())
             load = ev.q_i + ev.q_o + ev.q_f
             roller_err = self._roller_error(ev, w, locked)
-            # A lightly loaded roller whose residual stopped falling has no moment equilibrium
-            # in reach (its contact window is narrower than the friction couple needs, spec 11):
-            # hold its tilt and balance its forces only.
-            if previous_err is not None and it >= LOCK_AFTER and err < LOCK_BELOW:
-                light = (load >= floor) & (load < SMALL_ROLLER_LOAD * f_ref)
-                lock = light & (roller_err > tol_r) & (roller_err > 0.5 * previous_err) & ~locked
+            # A lightly loaded roller whose residual stopped falling and whose contact cannot
+            # carry the friction couple has no moment equilibrium in reach (spec 11): hold its
+            # tilt and balance its forces only.
+            if it >= LOCK_AFTER and err < LOCK_BELOW:
+                lock = (load >= floor) & (load < small_load) & (roller_err > tol_r) \
+                    & (roller_err > 0.5 * previous_err) & ~locked
                 if lock.any():
                     lock[lock] = self._couple_out_of_reach(ev, np.nonzero(lock)[0])
-                if lock.any():
-                    locked |= lock
-                    roller_err = self._roller_error(ev, w, locked)
+                    if lock.any():
+                        locked |= lock
+                        roller_err = self._roller_error(ev, w, locked)
             previous_err = roller_err
             unconverged = (roller_err > tol_r) & (load >= floor)
             # Edge rollers carrying < SMALL_ROLLER_LOAD F_ref are tolerated unbalanced while
-            # their residuals add up to < SMALL_ROLLER_RESIDUAL F_ref (5x inside the outer-ring
-            # check of spec C5, 1e-5 F_ref).
-            small = unconverged & (load < SMALL_ROLLER_LOAD * f_ref)
-            unbalanced = roller_err[small].sum() \
-                + np.abs(ev.r[locked, 2]).sum() / self.geometry.r_c     # held tilts' moments
-            if err < 1e-7 and not fixed.any() and not (unconverged & ~small).any():
-                if unbalanced <= SMALL_ROLLER_RESIDUAL * f_ref:
+            # their residuals (and the held tilts' moments) add up to < SMALL_ROLLER_RESIDUAL
+            # F_ref (5x inside the outer-ring check of spec C5, 1e-5 F_ref).
+            small = unconverged & (load < small_load)
+            if err < 1e-7 and not moving and not (unconverged & ~small).any():
+                unbalanced = roller_err[small].sum() + self._held_moment(ev, locked)
+                if unbalanced <= budget:
                     return delta, w, 'converged', it, it, err, ev
                 if not unconverged.any():
                     break        # only held tilts are left unbalanced: iterating cannot help
             history.append(err)
-            # Give up early when the residual does not at least halve over two iterations
-            # (rollers entering contact make the undamped step crawl; the nested solver
-            # handles those).
+            # Give up when the residual stops falling (the nested solver takes over) or accept
+            # a stall below the stall tolerance as the nested solver does (spec 7.4).
             stalled = it >= FAST_SPAN and err > FAST_RATIO * history[-FAST_SPAN]
-            left = roller_err[unconverged].sum() + unbalanced
-            if stalled and err < stall_tolerance and not fixed.any() \
-                    and left <= SMALL_ROLLER_RESIDUAL * f_ref:
+            if stalled and err < stall_tolerance and not moving \
+                    and roller_err[unconverged].sum() + self._held_moment(ev, locked) <= budget:
                 return delta, w, 'converged_stalled', it, it, err, ev
             if it == max_iterations or stalled:
                 break
-            step, d_w, du, limited = self._step(ev, r_g, free, scale, limits, fixed,
+            step, d_w, du, limited = self._step(ev, r_g, free, scale, FAST_LIMITS, fixed,
                                                 accepted=~unconverged, locked=locked)
             d_w = _clip_to_ring(du, d_w, FAST_ROLLER_REACH)
-            idle = (ev.q_i == 0.0) != (ev.q_o == 0.0)         # one raceway only
-            unseated = ~idle & (ev.q_f == 0.0)
-            seat = (self._flange_ratio[unseated] * ev.q_o[unseated] / self.geometry.c_f) \
-                ** (2.0 / 3.0)
+            one_sided = (ev.q_i == 0.0) != (ev.q_o == 0.0)
+            idle = np.nonzero(one_sided)[0]
+            # Off the rib: loaded rollers are seated with a balanced roller's rib load, free
+            # ones (no contact at all) are moved along their axis to just touch the rib.
+            unseated = np.nonzero((ev.q_f == 0.0) & ~one_sided)[0]
+            if unseated.size:
+                seat = (self._flange_ratio[unseated] * ev.q_o[unseated] / self.geometry.c_f) \
+                    ** (2.0 / 3.0)
             # Backtrack the joint step while the ring residual grows (a roller entering or
             # leaving contact at the edge of the load zone makes the full step overshoot).
             for halving in range(FAST_HALVINGS + 1):
@@ -754,17 +761,17 @@ class BearingModel:
                     delta_try[~free] = target[~free]          # exactly, not up to rounding
                 w_try = w + alpha * d_w
                 u_try = self._u(delta_try)
-                w_try[idle] = self._pose(u_try)[idle]
-                if seat.size:
+                if idle.size:
+                    w_try[idle] = self._pose(u_try[idle], idle)
+                if unseated.size:
                     d_f = np.einsum('ij,ij->i', u_try[unseated] - w_try[unseated],
                                     self._all.b_f[unseated]) - self.geometry.flange_gap
                     w_try[unseated] += ((seat - d_f) / math.cos(self.geometry.mu0))[:, None] \
                         * self._axis[unseated]
                 ev_try = self._evaluate(self._all, u_try - w_try, w_try)
-                err_try = float(np.max(np.abs((loads + self._ring_force(ev_try))[free])
-                                       / scale[free])) if n_free else 0.0
+                err_try = float((np.abs(loads + self._ring_force(ev_try)) * inv_scale).max())
                 # A step that moves a prescription changes the problem: nothing to compare with.
-                if err_try <= err or halving == FAST_HALVINGS or fixed.any():
+                if err_try <= err or halving == FAST_HALVINGS or moving:
                     break
             delta, w, ev = delta_try, w_try, ev_try
         return delta, w, 'fast_failed', it, it, err, ev
