@@ -597,7 +597,7 @@ class BearingModel:
         return span < 2.0 * g.mu * g.h_d
 
     def _held_moment(self, ev: _Eval, locked):
-        """Summed moment residual of the tilt-held rollers over r_C, as a force [N]."""
+        """Return the summed moment residual of the tilt-held rollers over r_C, as N."""
         return float(np.abs(ev.r[locked, 2]).sum()) / self.geometry.r_c if locked.any() else 0.0
 
     def _roller_merit(self, r, locked):
