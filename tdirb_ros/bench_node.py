@@ -24,6 +24,7 @@ arrival of the ``/diagnostics`` message carrying its stamp (the node publishes
 
 from __future__ import annotations
 
+import collections
 import math
 import os
 import signal
@@ -40,6 +41,7 @@ def run_rate(rate_hz: float, seconds: float = RUN_SECONDS) -> dict:
     """Publish at ``rate_hz`` for ``seconds``; return latency and accounting figures."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
+    from std_msgs.msg import Float64MultiArray
     from geometry_msgs.msg import Vector3Stamped, WrenchStamped
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
@@ -50,14 +52,32 @@ def run_rate(rate_hz: float, seconds: float = RUN_SECONDS) -> dict:
     bench = rclpy.create_node('tdirb_bench')
     pub_w = bench.create_publisher(WrenchStamped, '/shaft/wrench', qos)
     pub_m = bench.create_publisher(Vector3Stamped, '/shaft/misalignment', qos)
-    sent, got, last = {}, {}, {}
+    sent, got, got_outer, last = {}, {}, {}, {}
+    # roller_loads/outer has no header: its arrivals are matched in order with the
+    # /diagnostics stamps (the node publishes both for every solved wrench, outer first).
+    outer_times, diag_stamps = collections.deque(), collections.deque()
+
+    def match():
+        while outer_times and diag_stamps:
+            got_outer[diag_stamps.popleft()] = outer_times.popleft()
+
+    def on_outer(msg):
+        outer_times.append(time.monotonic())
+        match()
 
     def on_diag(msg):
         if msg.status and msg.status[-1].name == 'bearing_monitor: solver':
             stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
             got[stamp] = time.monotonic()
-            last['values'] = {kv.key: kv.value for kv in msg.status[-1].values}
+            values = {kv.key: kv.value for kv in msg.status[-1].values}
+            last['values'] = values
+            if 'Solve time (ms)' in values:       # a solved wrench (it also has arrays)
+                diag_stamps.append(stamp)
+                solve_ms.append(float(values['Solve time (ms)']))
+                match()
+    solve_ms = []
     bench.create_subscription(DiagnosticArray, '/diagnostics', on_diag, qos)
+    bench.create_subscription(Float64MultiArray, '/roller_loads/outer', on_outer, qos)
     rng = np.random.default_rng(3)
     try:
         deadline = time.monotonic() + 20.0
@@ -102,6 +122,7 @@ def run_rate(rate_hz: float, seconds: float = RUN_SECONDS) -> dict:
         except subprocess.TimeoutExpired:
             node.kill()
     lat = np.array([(got[s] - sent[s]) * 1e3 for s in sorted(sent) if s in got])
+    lat_outer = np.array([(got_outer[s] - sent[s]) * 1e3 for s in sorted(sent) if s in got_outer])
     stamps = sorted(s for s in sent if s in got)
     n = len(stamps)
     first = np.median(lat[: max(1, n // 6)]) if n else math.nan
@@ -112,6 +133,10 @@ def run_rate(rate_hz: float, seconds: float = RUN_SECONDS) -> dict:
             'p99_ms': float(np.percentile(lat, 99)) if n else math.nan,
             'max_ms': float(lat.max()) if n else math.nan,
             'first_ms': float(first), 'last_ms': float(final),
+            'outer_median_ms': float(np.median(lat_outer)) if lat_outer.size else math.nan,
+            'outer_p99_ms': float(np.percentile(lat_outer, 99)) if lat_outer.size else math.nan,
+            'solve_median_ms': float(np.median(solve_ms)) if solve_ms else math.nan,
+            'solve_p99_ms': float(np.percentile(solve_ms, 99)) if solve_ms else math.nan,
             'dropped': values.get('Dropped', '?'), 'failed': values.get('Failed', '?')}
 
 

@@ -61,6 +61,9 @@ RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
 SENSOR_QOS = QoSProfile(depth=100, reliability=qos_profile_sensor_data.reliability,
                         history=HistoryPolicy.KEEP_LAST,
                         durability=qos_profile_sensor_data.durability)
+# roller_loads/outer first: it is the output the latency target is stated for (issue 4).
+PUBLISH_ORDER = ('roller_loads/outer',) + tuple(t for t in ARRAY_TOPICS
+                                                if t != 'roller_loads/outer')
 PAIRING_PERIOD = 0.01         # s: how often wrenches waiting for a misalignment are looked at
 MAX_DRAIN = 1000              # messages taken from a subscription queue at once
 STALE_PERIOD = 1.0            # s: how often input staleness is checked
@@ -242,8 +245,8 @@ class BearingMonitorNode(Node):
         result = outcome.result
         if result is not None:
             arrays, layout = roller_arrays(result)
-            for name, values in arrays.items():
-                self.pub_arrays[name].publish(_array_msg(values, layout))
+            for name in PUBLISH_ORDER:
+                self.pub_arrays[name].publish(_array_msg(arrays[name], layout))
             if self.pub_slices:
                 z, n_s = result.slice_inner.shape[1:]
                 slice_layout = [('row', 2, 2 * z * n_s), ('roller', z, z * n_s),

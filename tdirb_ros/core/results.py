@@ -28,7 +28,7 @@ from typing import Any, Dict, List, Optional, TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from .units import DISPLACEMENT_TO_SI, LOAD_TO_SI, MM_TO_M, MPA_TO_PA
+from .units import DISPLACEMENT_TO_SI, LOAD_TO_SI, MM_TO_M
 
 if TYPE_CHECKING:  # pragma: no cover
     from .solver import BearingModel, LoadCase
@@ -208,24 +208,24 @@ def build_result(model: 'BearingModel', case: 'LoadCase', delta, w, ev, status, 
     g = model.geometry
     z = g.n_rollers
     shape = (2, z)
-    q_i, q_o = ev.load
-    slice_i = q_i.reshape(2, z, -1)
-    slice_o = q_o.reshape(2, z, -1)
-    p_i = hertz_pressure(slice_i / g.dl, g.r_eq_i[:, None, :], g.e_star) * MPA_TO_PA
-    p_o = hertz_pressure(slice_o / g.dl, g.r_eq_o[:, None, :], g.e_star) * MPA_TO_PA
-    max_p = np.maximum(p_i.max(axis=2), p_o.max(axis=2))
+    slices = ev.slices.reshape(2, z, 2, -1)              # row, roller, contact, slice
+    slice_i = slices[:, :, 0]
+    slice_o = slices[:, :, 1]
+    # Hertz p0 = sqrt(q' E* / (pi R_eq)) with q' = q / dl (spec 8), in Pa.
+    pressure = np.sqrt(slices * model.pressure_factor)
+    p_i = pressure[:, :, 0]
+    p_o = pressure[:, :, 1]
+    max_p = pressure.max(axis=(2, 3))
     inner = ev.q_i.reshape(shape)
     outer = ev.q_o.reshape(shape)
     flange = ev.q_f.reshape(shape)
     free = case.free
     ring_load = -model._ring_force(ev)            # external load the ring is in balance with
     load = np.where(free, np.array(case.loads), ring_load * LOAD_TO_SI)
-    # Outer-ring check (spec 6.3): sum T^T (G_o - mu Q_o f_o).
-    g_o = np.empty_like(w)
-    g_o[:, :2] = g.n_o * ev.q_o[:, None]
-    g_o[:, 2] = -g.sign * (q_o @ g.s_k)
-    outer_gen = g_o - (g.mu * ev.q_o)[:, None] * g.f_o
-    outer_reaction = (model._t_flat.T @ outer_gen.ravel()) * LOAD_TO_SI
+    # Outer-ring check (spec 6.3): sum T^T (G_o - mu Q_o f_o); by S-12 the roller's outer
+    # generalised force is its ring force minus its residual (and regularisation).
+    outer_gen = ev.ring - ev.r - g.k_reg * w
+    outer_reaction = (model._t_flat_t @ outer_gen.reshape(-1)) * LOAD_TO_SI
     azimuth = g.psi[:z].copy()
     peak_inner = inner.max()
     rows = []

@@ -52,7 +52,7 @@ from numpy.typing import NDArray
 from .config import BearingConfig
 from .geometry import build_geometry, Geometry
 from .results import build_result, SolveResult, SolveState
-from .units import DISPLACEMENT_TO_INTERNAL, LOAD_TO_INTERNAL
+from .units import DISPLACEMENT_TO_INTERNAL, LOAD_TO_INTERNAL, MPA_TO_PA
 
 DOF_NAMES = ('x', 'y', 'z', 'tilt_x', 'tilt_y')
 # Largest load magnitude accepted (N, or N m for moments): 1e9 N is ~100x the static rating
@@ -281,6 +281,10 @@ class BearingModel:
         self._roller_scale = np.array([1.0, 1.0, 2.0 / g.l_we])   # spec 7.3 scaled norm
         self._k_reg_scaled = g.k_reg * self._roller_scale
         self._pose_map, self._pose_offset = _rest_pose(g)
+        # Hertz line-contact pressure p0^2 = q E* / (dl pi R_eq), Pa^2 per N (spec 8), for the
+        # slice loads laid out (row, roller, contact, slice).
+        r_eq = np.stack([g.r_eq_i, g.r_eq_o], axis=1)[:, None]          # (2, 1, 2, n_s)
+        self.pressure_factor = g.e_star / (math.pi * r_eq * g.dl) * MPA_TO_PA ** 2
         self._axis = np.zeros((g.n_total, 3))                  # e_zeta, to the large end
         self._axis[:, 0] = math.sin(g.alpha_m)
         self._axis[:, 1] = -g.sign * math.cos(g.alpha_m)
