@@ -172,10 +172,14 @@ def main(argv=None) -> int:
     lines += _profile(model, _sweeps()['case (b)'])
     lines += [
         '',
-        '`_evaluate` is one vectorised evaluation of the contact state of a set of rollers '
-        '(approaches, power laws, residuals, 3x3 tangents); `_equilibrate` is the roller '
-        'Newton around it (line search bookkeeping). Most evaluations are line-search trials '
-        'on a few rollers at the edge of the load zone, not full-bearing evaluations.',
+        'One iteration of the warm (fast) path is one evaluation of all 80 rollers '
+        '(`_approaches`, `_contact_law`, `_assemble`: three batched matmuls and the power laws '
+        'on 80 x 61 contacts) and one joint step (`_step`: a batched adjugate 3x3 inverse and '
+        'the condensed 5x5 solve); `_newton_fast` is the bookkeeping around them. A typical '
+        'warm solve is 2-4 such iterations plus `build_result`. Solves the fast path cannot '
+        'finish fall back to the nested Newton (`_equilibrate`, line searches on single '
+        'rollers); in the case (b) sweep those are the 0.2 mrad steps across which rollers '
+        'leave or enter contact.',
         '',
     ]
     lines += _replay_section()

@@ -144,24 +144,30 @@ def node_section(rates=(50.0, 100.0, 200.0, 400.0)) -> list:
     """Markdown lines for BENCHMARKS.md."""
     lines = ['', f'## Live node (`bearing_monitor` process, loopback DDS, {RUN_SECONDS:.0f} s '
              'per rate)', '',
-             '| rate Hz | published | answered | median ms | p99 ms | max ms | median first / '
-             'last sixth ms | node dropped | node failed |',
-             '|---|---|---|---|---|---|---|---|---|']
+             '| rate Hz | published | answered | outer median ms | outer p99 ms | diagnostics '
+             'median / p99 / max ms | median first / last sixth ms | in-node solve median / '
+             'p99 ms | node dropped | node failed |',
+             '|---|---|---|---|---|---|---|---|---|---|']
     sustained = None
     for rate in rates:
         r = run_rate(rate)
         lines.append(f'| {r["rate"]:.0f} | {r["published"]} | {r["answered"]} | '
-                     f'{r["median_ms"]:.2f} | {r["p99_ms"]:.2f} | {r["max_ms"]:.1f} | '
-                     f'{r["first_ms"]:.2f} / {r["last_ms"]:.2f} | {r["dropped"]} | '
-                     f'{r["failed"]} |')
+                     f'{r["outer_median_ms"]:.2f} | {r["outer_p99_ms"]:.2f} | '
+                     f'{r["median_ms"]:.2f} / {r["p99_ms"]:.2f} / {r["max_ms"]:.1f} | '
+                     f'{r["first_ms"]:.2f} / {r["last_ms"]:.2f} | '
+                     f'{r["solve_median_ms"]:.2f} / {r["solve_p99_ms"]:.2f} | '
+                     f'{r["dropped"]} | {r["failed"]} |')
         print(lines[-1], file=sys.stderr)
         kept_up = (r['answered'] == r['published'] and str(r['dropped']) == '0'
                    and r['last_ms'] < 3.0 * max(r['first_ms'], 1.0))
         if kept_up:
             sustained = rate
-    lines += ['', 'Latency: wrench published -> its /diagnostics received (upper bound for '
-              'roller_loads/outer). "Sustained" = every wrench answered, none dropped, and the '
-              'last-sixth median latency below 3x the first-sixth one (no growing backlog). '
+    lines += ['', 'Latency: wrench published -> its roller_loads/outer received (the node '
+              'publishes it first; the array has no header, so arrivals are matched in order '
+              'with the /diagnostics stamps, which arrive last). "Sustained" = every wrench '
+              'answered, none dropped, and the last-sixth median latency below 3x the '
+              'first-sixth one (no growing backlog). The in-node solve time is the one the '
+              'node reports in its diagnostics. '
               'Highest rate sustained here: '
               + (f'{sustained:.0f} Hz.' if sustained else 'none of the rates tried.'),
               'Targets (issue 4): p99 <= 10 ms at 50 Hz; >= 200 Hz sustained.', '']
