@@ -747,7 +747,9 @@ class BearingModel:
                 break
             step, d_w, du, limited = self._step(ev, r_g, free, scale, FAST_LIMITS, fixed,
                                                 accepted=~unconverged, locked=locked)
-            d_w = _clip_to_ring(du, d_w, FAST_ROLLER_REACH)
+            # Tilts too: a light roller's tilt step (small rotational stiffness) would dig
+            # its ends in; the roller end may move as far as its centre may.
+            d_w = _clip_to_ring(du, d_w, FAST_ROLLER_REACH, 0.5 * self.geometry.l_we)
             one_sided = (ev.q_i == 0.0) != (ev.q_o == 0.0)
             idle = np.nonzero(one_sided)[0]
             # Off the rib: loaded rollers are seated with a balanced roller's rib load, free
