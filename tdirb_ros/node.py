@@ -20,10 +20,10 @@ and diagnostics out.
 
 A wrench callback first drains what else is already waiting on its subscription (a backlog
 built up during a long solve), then solves the newest decided wrench; the older ones are counted
-as dropped, so the node never works through an unbounded queue. A 10 ms timer serves wrenches
-waiting for their misalignment; a 1 Hz timer reports STALE when no wrench came within
-``input_timeout``. Pairing, tilt policy,
-solving and the diagnostics content are :mod:`tdirb_ros.monitor`, shared with the replay.
+as dropped, so the node never works through an unbounded queue. A 10 ms timer, running only
+while a wrench waits for its misalignment, serves those; a 1 Hz timer reports STALE when no
+wrench came within ``input_timeout``. Pairing, tilt policy, solving and the diagnostics content
+are :mod:`tdirb_ros.monitor`, shared with the replay.
 """
 
 from __future__ import annotations
@@ -129,7 +129,9 @@ class BearingMonitorNode(Node):
         self.sub_misalignment = self.create_subscription(
             Vector3Stamped, 'shaft/misalignment', self._on_misalignment, SENSOR_QOS,
             qos_overriding_options=qos_opts)
-        self.create_timer(PAIRING_PERIOD, self._solve_ready)
+        # Runs only while a wrench waits for its misalignment (no 100 Hz wake-ups otherwise).
+        self.pairing_timer = self.create_timer(PAIRING_PERIOD, self._solve_ready)
+        self.pairing_timer.cancel()
         self.create_timer(STALE_PERIOD, self._check_stale)
         self.get_logger().info(
             f'bearing_monitor ready: {self.model.config.name}, '
@@ -240,6 +242,11 @@ class BearingMonitorNode(Node):
             self.core.failed += 1
             self.get_logger().error(f'unexpected error while solving: {err!r}',
                                     throttle_duration_sec=5.0)
+        finally:
+            if not self.pairer.pending:
+                self.pairing_timer.cancel()
+            elif self.pairing_timer.is_canceled():
+                self.pairing_timer.reset()
 
     def _publish(self, outcome: Outcome) -> None:
         result = outcome.result
