@@ -194,10 +194,7 @@ class _RollerSet:
     def __init__(self, geo: Geometry):
         n, n_s = geo.n_total, geo.s_k.size
         mu = geo.mu
-        a_i = np.zeros((n, 3))
-        a_i[:, :2] = geo.n_i
-        a_o = np.zeros((n, 3))
-        a_o[:, :2] = geo.n_o
+        a_i, a_o = _raceway_normals(geo)
         e = np.zeros((n, 3))
         e[:, 2] = -geo.sign                                   # lever sign folded in
         lever_k = e[:, :, None] * geo.s_k                     # (n, 3, n_s): l_k e3
@@ -904,6 +901,15 @@ class BearingModel:
         return loads + self._ring_force(ev), k_c
 
 
+def _raceway_normals(g: Geometry):
+    """In-plane generalised raceway normals a_c = (n_c,r, n_c,z, 0), inner and outer, (n, 3)."""
+    a_i = np.zeros((g.n_total, 3))
+    a_i[:, :2] = g.n_i
+    a_o = np.zeros((g.n_total, 3))
+    a_o[:, :2] = g.n_o
+    return a_i, a_o
+
+
 def _rest_pose(g: Geometry):
     """
     Linear map u -> w of the pose a roller takes when nothing loads it: w = M u + m0.
@@ -914,12 +920,8 @@ def _rest_pose(g: Geometry):
     is where an unloaded roller waits, so that it enters the load zone already at the rib
     instead of sliding there from w = 0 over many damped Newton steps.
     """
-    n = g.n_total
-    a_i = np.zeros((n, 3))
-    a_i[:, :2] = g.n_i
-    a_o = np.zeros((n, 3))
-    a_o[:, :2] = g.n_o
-    e3 = np.zeros((n, 3))
+    a_i, a_o = _raceway_normals(g)
+    e3 = np.zeros((g.n_total, 3))
     e3[:, 2] = 1.0
     lhs = np.stack([g.b_f, a_i + a_o, e3], axis=1)               # (n, 3, 3)
     rhs_u = np.stack([g.b_f, a_i, 0.5 * e3], axis=1)              # rows act on u = T delta
