@@ -481,12 +481,10 @@ class BearingModel:
         Rollers in ``locked`` (n,) bool have their tilt held: only their forces count.
         """
         scaled = ev.r * self._roller_scale
-        e1 = np.abs(scaled)
-        e2 = np.abs(scaled + self._k_reg_scaled * w)
+        both = np.abs(np.stack([scaled, scaled + self._k_reg_scaled * w]))   # (2, n, 3)
         if locked is not None and locked.any():
-            e1[locked, 2] = 0.0
-            e2[locked, 2] = 0.0
-        return np.minimum(e1.max(axis=1), e2.max(axis=1))
+            both[:, locked, 2] = 0.0
+        return both.max(axis=2).min(axis=0)
 
     def _equilibrate(self, u, w, tol, max_iterations, load_floor=0.0, frozen=None,
                      locked=None, lock_below=0.0):
@@ -965,11 +963,16 @@ def _clip_to_ring(du, dw, min_reach, half_length=None):
     are limited to max(|du_translation|, ``min_reach``) [mm]; with ``half_length`` [mm] the
     tilt is limited too, to max(|du_rot|, reach / half_length).
     """
-    reach = np.maximum(np.abs(du[:, :2]).max(axis=1), min_reach)
-    clip = np.minimum(1.0, reach / np.maximum(np.abs(dw[:, :2]).max(axis=1), 1e-300))
-    if half_length is not None:
-        clip = np.minimum(clip, np.maximum(np.abs(du[:, 2]), reach / half_length)
-                          / np.maximum(np.abs(dw[:, 2]), 1e-300))
+    a_u, a_w = np.abs(du), np.abs(dw)
+    limit = np.empty_like(a_u)
+    limit[:, 0] = np.maximum(a_u[:, :2].max(axis=1), min_reach)
+    limit[:, 1] = limit[:, 0]
+    limit[:, 2] = np.inf if half_length is None else \
+        np.maximum(a_u[:, 2], limit[:, 0] / half_length)
+    if (a_w <= limit).all():
+        return dw                                    # the usual case: nothing to clip
+    with np.errstate(divide='ignore'):
+        clip = np.minimum((limit / a_w).min(axis=1), 1.0)
     return dw * clip[:, None]
 
 
@@ -1010,11 +1013,12 @@ def _inverse_batched(a, locked=None):
     g = f[:, _ADJ].reshape(-1, 4, 9)
     adj = g[:, 0] * g[:, 1] - g[:, 2] * g[:, 3]
     det = (f[:, :3] * adj[:, ::3]).sum(axis=1)
+    if det.all() and np.isfinite(det).all():
+        return (adj / det[:, None]).reshape(-1, 3, 3)
     with np.errstate(divide='ignore', invalid='ignore'):
         inv = adj / det[:, None]
-    if not np.isfinite(det).all() or not det.all():
-        bad = ~np.isfinite(inv).all(axis=1)
-        inv[bad] = np.linalg.pinv(a[bad]).reshape(-1, 9)
+    bad = ~np.isfinite(inv).all(axis=1)
+    inv[bad] = np.linalg.pinv(a[bad]).reshape(-1, 9)
     return inv.reshape(-1, 3, 3)
 
 
