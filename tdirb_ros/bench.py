@@ -46,19 +46,58 @@ def _sweeps():
     return {'case (a)': a, 'case (b)': b}
 
 
+class _EvaluationCounter:
+    """Count a model's roller evaluations, in whole-bearing equivalents (a machine-free cost)."""
+
+    def __init__(self, model):
+        self.count = 0.0
+        n = model.geometry.n_total
+        inner = model._evaluate
+
+        def counted(rs, d, w, *args, **kwargs):
+            self.count += w.shape[0] / n
+            return inner(rs, d, w, *args, **kwargs)
+        model._evaluate = counted
+
+
 def _time(model, cases, warm):
-    times, iters, failed = [], [], 0
+    counter = getattr(model, '_bench_counter', None) or _EvaluationCounter(model)
+    model._bench_counter = counter
+    times, iters, evals, failed = [], [], [], 0
     for _ in range(REPEATS):
         state = None
         for case in cases:
+            before = counter.count
             t0 = time.perf_counter()
             result = model.solve(case, start=state if warm else None)
             times.append(time.perf_counter() - t0)
+            evals.append(counter.count - before)
             iters.append(result.iterations)
             failed += not result.converged
             state = result.state if result.converged else None
     t = np.array(times) * 1e3
-    return np.median(t), np.percentile(t, 95), t.max(), np.median(iters), failed, len(times)
+    return (np.median(t), np.percentile(t, 95), t.max(), np.median(iters), np.median(evals),
+            failed, len(times))
+
+
+def _reference_costs(model):
+    """Median wall time [us] of one evaluation of all rollers and of one joint step."""
+    result = model.solve(_sweeps()['case (a)'][10])
+    delta, w = result.state.delta, result.state.w
+    u = model._u(delta)
+    ev = model._evaluate(model._all, u - w, w)
+    free = np.array([True, True, True, False, False])
+    args = (ev, np.zeros(5), free, np.ones(5), np.ones(5))
+    out = []
+    for call in (lambda: model._evaluate(model._all, u - w, w), lambda: model._step(*args)):
+        samples = []
+        for _ in range(200):
+            t0 = time.perf_counter()
+            for _ in range(10):
+                call()
+            samples.append((time.perf_counter() - t0) / 10)
+        out.append(1e6 * float(np.median(samples)))
+    return out
 
 
 def _cpu_model():
@@ -135,6 +174,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     model = BearingModel()
     model.solve(_sweeps()['case (a)'][0])      # warm up imports and caches
+    eval_us, step_us = _reference_costs(model)
     lines = [
         '# Benchmarks',
         '',
@@ -147,29 +187,35 @@ def main(argv=None) -> int:
         f'- Python {platform.python_version()}, numpy {np.__version__}',
         f'- date: {time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}',
         f'- repeats: {REPEATS} passes over each sweep',
+        f'- speed of this machine during the run: one evaluation of all 80 rollers '
+        f'{eval_us:.0f} us, one joint Newton step {step_us:.0f} us (this VM is noisy: the same '
+        'code has measured 75-120 us for the evaluation on different runs; compare these, and '
+        'the machine-free evaluation counts below, before comparing times)',
         '',
         '## Solver (paper bearing, Z = 40 x 2 rows, 30 slices)',
         '',
         '| sweep | start | median ms | p95 ms | max ms | median outer iterations | '
-        'not converged | solves |',
-        '|---|---|---|---|---|---|---|---|',
+        'median evaluations | not converged | solves |',
+        '|---|---|---|---|---|---|---|---|---|',
     ]
     for name, cases in _sweeps().items():
         for warm in (True, False):
-            med, p95, worst, its, failed, n = _time(model, cases, warm)
+            med, p95, worst, its, evals, failed, n = _time(model, cases, warm)
             lines.append(f'| {name} | {"warm" if warm else "cold"} | {med:.2f} | {p95:.2f} | '
-                         f'{worst:.1f} | {its:.0f} | {failed} | {n} |')
+                         f'{worst:.1f} | {its:.0f} | {evals:.1f} | {failed} | {n} |')
             print(lines[-1], file=sys.stderr)
     lines += [
         '',
-        'Targets (issue 2): warm median <= 1 ms (case a), <= 3 ms (case b); cold <= 20 ms.',
+        'Targets (issue 2): warm median <= 1 ms (case a), <= 3 ms (case b); cold <= 20 ms. '
+        '"Evaluations" counts evaluations of the roller contacts in whole-bearing '
+        'equivalents (a line search on 3 rollers counts 3/80).',
         '',
         '## Where the time goes (warm case (b) sweep, cProfile, share of total own time)',
         '',
         '| function | calls | own time |',
         '|---|---|---|',
     ]
-    lines += _profile(model, _sweeps()['case (b)'])
+    lines += _profile(BearingModel(), _sweeps()['case (b)'])      # no counter in the way
     lines += [
         '',
         'One iteration of the warm (fast) path is one evaluation of all 80 rollers '
