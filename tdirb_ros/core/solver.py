@@ -63,30 +63,35 @@ MAX_ABS_LOAD = 1e9
 MAX_ABS_DISPLACEMENT = (0.01, 0.01, 0.01, 0.1, 0.1)
 
 
-# Fast path (simultaneous Newton) iterations before falling back to the nested solver, and
-# its ring step limits (mm, mm, mm, rad, rad: 8x the nested solver's initial trust region).
+# Fast path (simultaneous Newton), warm starts only. Iterations before it gives up, and its
+# ring step limits (mm, mm, mm, rad, rad: 8x the nested solver's initial trust region).
 FAST_ITERATIONS_WARM = 25
+FAST_LIMITS = 8.0 * np.array([0.05, 0.05, 0.05, 5e-4, 5e-4])
+# It gives up (or accepts a stall below the stall tolerance, spec 7.4) when the ring residual
+# fell by less than 10 % over FAST_SPAN iterations. Tried spans 3-5 and ratios 0.5-0.9 on the
+# bundled axial-sweep replay: this pair needed the fewest evaluations (7.9 per wrench then).
+FAST_SPAN = 5
+FAST_RATIO = 0.9
+# Halvings of a fast-path step whose ring residual grew.
+FAST_HALVINGS = 3
+# Smallest per-roller step allowed in the fast path, mm (the spec's inner step limit); the
+# tilt limit follows as this over half the roller length. Tried 0.05 and 0.1: no better.
+FAST_ROLLER_REACH = 0.02
+# Edge rollers below SMALL_ROLLER_LOAD x F_ref may stay unbalanced (or have their tilt held)
+# while their residuals add up to < SMALL_ROLLER_RESIDUAL x F_ref: 5x inside the outer-ring
+# check of spec C5 (1e-5 F_ref).
+SMALL_ROLLER_LOAD = 1e-4
+SMALL_ROLLER_RESIDUAL = 2e-6
+# A stuck light roller gets its tilt held from iteration LOCK_AFTER on and once the scaled
+# ring residual is below LOCK_BELOW (earlier, the residual jump of the new load case itself
+# looks like being stuck). Tried 1, 2, 3, never and 1e-5..1: these gave the fewest
+# evaluations on the bundled axial-sweep replay and the case (b) sweep.
+LOCK_AFTER = 3
+LOCK_BELOW = 1e-3
 # A warm start the fast path cannot bridge in one go is retried in this many equal steps
 # before the nested Newton (fewest evaluations on the replay and stream sweeps; (2, 4) cost
 # more on the case (b) sweep and gained nothing).
 CONTINUATION_STEPS = (2,)
-FAST_LIMITS = 8.0 * np.array([0.05, 0.05, 0.05, 5e-4, 5e-4])
-# Fast path: edge rollers below this load (x F_ref) may stay unbalanced while their summed
-# residual is below SMALL_ROLLER_RESIDUAL x F_ref.
-SMALL_ROLLER_LOAD = 1e-4
-SMALL_ROLLER_RESIDUAL = 2e-6
-# Halvings of a fast-path step whose ring residual grew.
-FAST_HALVINGS = 3
-FAST_SPAN = 5
-# Fast path: a stuck light roller gets its tilt held from this iteration on and once the
-# scaled ring residual is below LOCK_BELOW (earlier, the residual jump of the new load case
-# itself looks like being stuck). Tried 1, 2, 3, never and 1e-5..1: these gave the fewest
-# evaluations on the bundled axial-sweep replay and the case (b) sweep.
-LOCK_AFTER = 3
-LOCK_BELOW = 1e-3
-FAST_RATIO = 0.9
-# Smallest per-roller step allowed in the fast path, mm (the spec's inner step limit).
-FAST_ROLLER_REACH = 0.02
 # Ring residual (scaled) below which rollers frozen at the slicing limit stay frozen.
 PERSISTENT_FREEZE_BELOW = 1e-4
 # Armijo halvings of a roller step before the roller is frozen at the slicing limit (spec 7.3).
