@@ -212,7 +212,7 @@ def build_result(model: 'BearingModel', case: 'LoadCase', delta, w, ev, status, 
     slice_i = slices[:, :, 0]
     slice_o = slices[:, :, 1]
     # Hertz p0 = sqrt(q' E* / (pi R_eq)) with q' = q / dl (spec 8), in Pa.
-    pressure = np.sqrt(slices * model.pressure_factor)
+    pressure = np.sqrt(slices * model._pressure_factor)
     p_i = pressure[:, :, 0]
     p_o = pressure[:, :, 1]
     max_p = pressure.max(axis=(2, 3))

@@ -286,7 +286,7 @@ class BearingModel:
         # Hertz line-contact pressure p0^2 = q E* / (dl pi R_eq), Pa^2 per N (spec 8), for the
         # slice loads laid out (row, roller, contact, slice).
         r_eq = np.stack([g.r_eq_i, g.r_eq_o], axis=1)[:, None]          # (2, 1, 2, n_s)
-        self.pressure_factor = g.e_star / (math.pi * r_eq * g.dl) * MPA_TO_PA ** 2
+        self._pressure_factor = g.e_star / (math.pi * r_eq * g.dl) * MPA_TO_PA ** 2
         self._axis = np.zeros((g.n_total, 3))                  # e_zeta, to the large end
         self._axis[:, 0] = math.sin(g.alpha_m)
         self._axis[:, 1] = -g.sign * math.cos(g.alpha_m)
@@ -331,6 +331,7 @@ class BearingModel:
         warm = previous is not None
         out = None
         plans = [(delta, w, PERSISTENT_FREEZE_BELOW), (delta, w, 0.0)]
+        converged = False
         if warm:
             # The state's own final evaluation (same model, same point) saves the first one.
             cache = start.cache if start.cache is not None \
@@ -342,16 +343,19 @@ class BearingModel:
                     and np.array_equal(cache[3], free):
                 out = self._continuation(loads, delta, free, previous, w, cache, opts)
                 spent += out[3:5]
-            cold_delta, cold_w, _ = self._initial_state(loads, free, prescribed, None)
-            # After a failed fast path the nested Newton runs from cold first: a warm state
-            # that defeated the fast path tends to mislead it too (3 -> 4 mrad in case (b):
-            # 16 s from warm, 47 ms from cold); the warm nested runs come after.
-            plans.insert(0, (cold_delta, cold_w, PERSISTENT_FREEZE_BELOW))
+            converged = out[2].startswith('converged')
+            if not converged:
+                # After a failed fast path the nested Newton runs from cold first: a warm state
+                # that defeated the fast path tends to mislead it too (3 -> 4 mrad in case (b):
+                # 16 s from warm, 47 ms from cold); the warm nested runs come after.
+                cold_delta, cold_w, _ = self._initial_state(loads, free, prescribed, None)
+                plans.insert(0, (cold_delta, cold_w, PERSISTENT_FREEZE_BELOW))
         for plan_delta, plan_w, persist in plans:
-            if out is not None and (out[2].startswith('converged') or out[2] == 'time_limit'):
+            if converged or (out is not None and out[2] == 'time_limit'):
                 break
             out = self._newton(loads, free, plan_delta, plan_w, opts, t0, persist)
             spent += out[3:5]
+            converged = out[2].startswith('converged')
         delta, w, status, _, _, residual, ev = out
         cache = (self.geometry, ev, loads, free, delta.copy())
         return build_result(self, case, delta, w, ev, status, int(spent[0]), int(spent[1]),
@@ -385,15 +389,14 @@ class BearingModel:
             previous = start.delta.copy()
             w = start.w.copy()
         else:
-            # Cold start (spec 7.4): free translations 0.03 mm along the applied force.
+            # Cold start (spec 7.4): free translations 0.03 mm along the applied force, w = 0.
             delta = np.zeros(5)
+            w = np.zeros((n, 3))
             force = np.where(free[:3], loads[:3], 0.0)
             norm = np.linalg.norm(force)
             if norm > 0.0:
                 delta[:3] = 0.03 * force / norm
         delta[~free] = prescribed[~free]
-        if previous is None:
-            w = np.zeros((n, 3))
         return delta, w, previous
 
     def _approaches(self, rs: _RollerSet, d, w):
@@ -526,9 +529,7 @@ class BearingModel:
             if not active.any():
                 return w, ev, True, frozen, locked, it
             idx = np.nonzero(active)[0]
-            step = _roller_step(ev.a[idx], ev.r[idx], locked[idx], trust[idx])
-            limited = step[1]
-            step = step[0]
+            step, limited = _roller_step(ev.a[idx], ev.r[idx], locked[idx], trust[idx])
             merit0 = self._roller_merit(ev.r[idx], locked[idx])
             sub_rs = rs.subset(idx)
             alpha = np.ones(idx.size)
@@ -630,7 +631,8 @@ class BearingModel:
         d_delta limited to ``limits`` (whole step scaled), or the unbalanced-load direction
         when the condensed tangent is singular. Rollers in ``accepted`` (n,) bool keep their
         residual (barely touching or frozen at the slicing limit: correcting it would move
-        them far on their nearly singular A); they only follow the ring.
+        them far on their nearly singular A); they only follow the ring. Rollers in ``locked``
+        keep their tilt (their tangent is condensed over the translations only).
         """
         a_inv = _inverse_batched(ev.a, locked)
         a_inv_p = a_inv @ ev.p
@@ -661,7 +663,7 @@ class BearingModel:
 
     def _continuation(self, loads, target, free, delta, w, cache, opts):
         """
-        Fast path in 2, then 4 equal steps from the previous case to this one.
+        Fast path in CONTINUATION_STEPS equal steps from the previous case to this one.
 
         For a jump the linear predictor cannot bridge (rollers entering or leaving contact
         over a large change of load or prescribed tilt). Returns the fast-path tuple of the
