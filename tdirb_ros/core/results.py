@@ -222,9 +222,12 @@ def build_result(model: 'BearingModel', case: 'LoadCase', delta, w, ev, status, 
     free = case.free
     ring_load = -model._ring_force(ev)            # external load the ring is in balance with
     load = np.where(free, np.array(case.loads), ring_load * LOAD_TO_SI)
-    # Outer-ring check (spec 6.3): sum T^T (G_o - mu Q_o f_o); by S-12 the roller's outer
-    # generalised force is its ring force minus its residual (and regularisation).
-    outer_gen = ev.ring - ev.r - g.k_reg * w
+    # Outer-ring check (spec 6.3): sum T^T (G_o - mu Q_o f_o), from the outer slice loads
+    # themselves (independent of the residual the solver drove to zero).
+    outer_gen = np.empty_like(w)
+    outer_gen[:, :2] = g.n_o * ev.q_o[:, None]
+    outer_gen[:, 2] = -g.sign * (ev.slices[:, 1] @ g.s_k)
+    outer_gen -= (g.mu * ev.q_o)[:, None] * g.f_o
     outer_reaction = (model._t_flat_t @ outer_gen.reshape(-1)) * LOAD_TO_SI
     azimuth = g.psi[:z].copy()
     peak_inner = inner.max()
