@@ -93,7 +93,8 @@ def test_warm_start_with_friction_agrees_to_the_edge_ambiguity(paper_model):
     # With the paper's friction (full mu, fixed directions, spec 4.4, 11) an edge roller has
     # two equilibria: loose, or jammed by the friction couple carrying up to ~1e-3 of the
     # peak; which one a solve finds depends on where it starts, and the ring settles
-    # accordingly. Measured over 30 seeded cases: at most 1.9e-3 of the peak.
+    # accordingly. Measured over 30 seeded cases: at most 7.6e-4 of the peak (1.9e-3 with an
+    # earlier version of the solver); 3e-3 leaves room for that spread.
     for warm, cold in _warm_and_cold(paper_model, _random_cases(8)):
         np.testing.assert_allclose(warm.outer, cold.outer, rtol=0,
                                    atol=3e-3 * cold.outer.max())
