@@ -211,7 +211,7 @@ def build_result(model: 'BearingModel', case: 'LoadCase', delta, w, ev, status, 
     slices = ev.slices.reshape(2, z, 2, -1)              # row, roller, contact, slice
     slice_i = slices[:, :, 0]
     slice_o = slices[:, :, 1]
-    # Hertz p0 = sqrt(q' E* / (pi R_eq)) with q' = q / dl (spec 8), in Pa.
+    # hertz_pressure(q / dl, R_eq, E*) in Pa, as sqrt(q) times a per-slice factor.
     pressure = np.sqrt(slices * model._pressure_factor)
     p_i = pressure[:, :, 0]
     p_o = pressure[:, :, 1]

@@ -51,7 +51,7 @@ from numpy.typing import NDArray
 
 from .config import BearingConfig
 from .geometry import build_geometry, Geometry
-from .results import build_result, SolveResult, SolveState
+from .results import build_result, hertz_pressure, SolveResult, SolveState
 from .units import DISPLACEMENT_TO_INTERNAL, LOAD_TO_INTERNAL, MPA_TO_PA
 
 DOF_NAMES = ('x', 'y', 'z', 'tilt_x', 'tilt_y')
@@ -168,11 +168,6 @@ class _Eval:
     __slots__ = ('r', 'a', 'p', 'ring', 'q_i', 'q_o', 'q_f', 'slices')
     _per_roller = ('r', 'a', 'p', 'ring', 'q_i', 'q_o', 'q_f', 'slices')
 
-    @property
-    def load(self):
-        """Slice loads (inner, outer), each (n, n_s) [N]."""
-        return self.slices[:, 0], self.slices[:, 1]
-
     def take(self, idx, other: '_Eval') -> None:
         """Copy the per-roller arrays of ``other`` into rows ``idx`` of this state."""
         for name in self._per_roller:
@@ -283,10 +278,10 @@ class BearingModel:
         self._roller_scale = np.array([1.0, 1.0, 2.0 / g.l_we])   # spec 7.3 scaled norm
         self._k_reg_scaled = g.k_reg * self._roller_scale
         self._pose_map, self._pose_offset = _rest_pose(g)
-        # Hertz line-contact pressure p0^2 = q E* / (dl pi R_eq), Pa^2 per N (spec 8), for the
-        # slice loads laid out (row, roller, contact, slice).
+        # Hertz pressure squared per newton of slice load, Pa^2/N (p0 is sqrt(q) times its
+        # square root), for the slice loads laid out (row, roller, contact, slice).
         r_eq = np.stack([g.r_eq_i, g.r_eq_o], axis=1)[:, None]          # (2, 1, 2, n_s)
-        self._pressure_factor = g.e_star / (math.pi * r_eq * g.dl) * MPA_TO_PA ** 2
+        self._pressure_factor = (hertz_pressure(1.0 / g.dl, r_eq, g.e_star) * MPA_TO_PA) ** 2
         self._axis = np.zeros((g.n_total, 3))                  # e_zeta, to the large end
         self._axis[:, 0] = math.sin(g.alpha_m)
         self._axis[:, 1] = -g.sign * math.cos(g.alpha_m)
@@ -479,8 +474,7 @@ class BearingModel:
             qf_m = np.where(touching_f, q_f, kf_m * d_f) * active_f
             model = self._assemble(rs, w, q_m, k_m, qf_m, kf_m)
             step = -_solve_batched(model.a, model.r)
-        size = np.maximum(np.abs(step[:, :2]).max(axis=1) / 0.02, np.abs(step[:, 2]) / 5e-4)
-        return step / np.maximum(size, 1.0)[:, None]
+        return _limit_roller_step(step, 1.0)[0]
 
     def _roller_error(self, ev: _Eval, w, locked=None):
         """
@@ -954,11 +948,15 @@ def _roller_step(a, r, locked, trust):
     if locked.any():
         step[locked, :2] = -_solve_batched(a[locked, :2, :2], r[locked, :2])
         step[locked, 2] = 0.0
+    return _limit_roller_step(step, trust)
+
+
+def _limit_roller_step(step, trust):
+    """Scale each roller step (n, 3) to trust x (0.02 mm, 5e-4 rad) (spec 7.3): (step, cut)."""
     limit = trust * np.minimum(
         0.02 / np.maximum(np.abs(step[:, :2]).max(axis=1), 1e-300),
         5e-4 / np.maximum(np.abs(step[:, 2]), 1e-300))
-    step *= np.minimum(limit, 1.0)[:, None]
-    return step, limit < 1.0
+    return step * np.minimum(limit, 1.0)[:, None], limit < 1.0
 
 
 def _clip_to_ring(du, dw, min_reach, half_length=None):
