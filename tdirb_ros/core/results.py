@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
-from typing import Any, Dict, List, Optional, TYPE_CHECKING
+from typing import Any, Dict, List, NamedTuple, Optional, TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -38,6 +38,16 @@ if TYPE_CHECKING:  # pragma: no cover
 NON_CONTACT_FRACTION = 1e-3
 
 
+class WarmCache(NamedTuple):
+    """What the solver knew at a solution (core units), kept for the next warm start."""
+
+    geometry: Any          # the model's Geometry: the cache is only valid for that model
+    evaluation: Any        # the solver's contact evaluation at (delta, w), with tangents
+    loads: NDArray[np.float64]    # the case's loads (N, N mm)
+    free: NDArray[np.bool_]       # its load-controlled DOFs
+    delta: NDArray[np.float64]    # the solution's ring displacement (prescriptions included)
+
+
 @dataclass(frozen=True)
 class SolveState:
     """
@@ -50,7 +60,7 @@ class SolveState:
 
     delta: NDArray[np.float64]
     w: NDArray[np.float64]
-    cache: Optional[tuple] = field(default=None, repr=False, compare=False)
+    cache: Optional[WarmCache] = field(default=None, repr=False, compare=False)
 
 
 @dataclass(frozen=True)

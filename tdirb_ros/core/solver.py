@@ -51,7 +51,7 @@ from numpy.typing import NDArray
 
 from .config import BearingConfig
 from .geometry import build_geometry, Geometry
-from .results import build_result, hertz_pressure, SolveResult, SolveState
+from .results import build_result, hertz_pressure, SolveResult, SolveState, WarmCache
 from .units import DISPLACEMENT_TO_INTERNAL, LOAD_TO_INTERNAL, MPA_TO_PA
 
 DOF_NAMES = ('x', 'y', 'z', 'tilt_x', 'tilt_y')
@@ -330,12 +330,12 @@ class BearingModel:
         if warm:
             # The state's own final evaluation (same model, same point) saves the first one.
             cache = start.cache if start.cache is not None \
-                and start.cache[0] is self.geometry else None
+                and start.cache.geometry is self.geometry else None
             out = self._newton_fast(loads, free, previous, w, FAST_ITERATIONS_WARM, delta,
-                                    opts.stall_tolerance, cache and cache[1])
+                                    opts.stall_tolerance, cache and cache.evaluation)
             spent += out[3:5]
             if not out[2].startswith('converged') and CONTINUATION_STEPS and cache is not None \
-                    and np.array_equal(cache[3], free):
+                    and np.array_equal(cache.free, free):
                 out = self._continuation(loads, delta, free, previous, w, cache, opts)
                 spent += out[3:5]
             converged = out[2].startswith('converged')
@@ -352,7 +352,7 @@ class BearingModel:
             spent += out[3:5]
             converged = out[2].startswith('converged')
         delta, w, status, _, _, residual, ev = out
-        cache = (self.geometry, ev, loads, free, delta.copy())
+        cache = WarmCache(self.geometry, ev, loads, free, delta.copy())
         return build_result(self, case, delta, w, ev, status, int(spent[0]), int(spent[1]),
                             residual, time.perf_counter() - t0, cache)
 
@@ -663,7 +663,7 @@ class BearingModel:
         over a large change of load or prescribed tilt). Returns the fast-path tuple of the
         last step; its iteration counts are the sum over all steps tried.
         """
-        _, ev0, loads0, _, target0 = cache
+        ev0, loads0, target0 = cache.evaluation, cache.loads, cache.delta
         its = 0
         out = None
         for parts in CONTINUATION_STEPS:
