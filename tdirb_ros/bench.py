@@ -60,9 +60,7 @@ class _EvaluationCounter:
         model._evaluate = counted
 
 
-def _time(model, cases, warm):
-    counter = getattr(model, '_bench_counter', None) or _EvaluationCounter(model)
-    model._bench_counter = counter
+def _time(model, counter, cases, warm):
     times, iters, evals, failed = [], [], [], 0
     for _ in range(REPEATS):
         state = None
@@ -175,6 +173,7 @@ def main(argv=None) -> int:
     model = BearingModel()
     model.solve(_sweeps()['case (a)'][0])      # warm up imports and caches
     eval_us, step_us = _reference_costs(model)
+    counter = _EvaluationCounter(model)
     lines = [
         '# Benchmarks',
         '',
@@ -189,7 +188,7 @@ def main(argv=None) -> int:
         f'- repeats: {REPEATS} passes over each sweep',
         f'- speed of this machine during the run: one evaluation of all 80 rollers '
         f'{eval_us:.0f} us, one joint Newton step {step_us:.0f} us (this VM is noisy: the same '
-        'code has measured 75-120 us for the evaluation on different runs; compare these, and '
+        'code has measured 74-116 us for the evaluation on different runs; compare these, and '
         'the machine-free evaluation counts below, before comparing times)',
         '',
         '## Solver (paper bearing, Z = 40 x 2 rows, 30 slices)',
@@ -200,7 +199,7 @@ def main(argv=None) -> int:
     ]
     for name, cases in _sweeps().items():
         for warm in (True, False):
-            med, p95, worst, its, evals, failed, n = _time(model, cases, warm)
+            med, p95, worst, its, evals, failed, n = _time(model, counter, cases, warm)
             lines.append(f'| {name} | {"warm" if warm else "cold"} | {med:.2f} | {p95:.2f} | '
                          f'{worst:.1f} | {its:.0f} | {evals:.1f} | {failed} | {n} |')
             print(lines[-1], file=sys.stderr)

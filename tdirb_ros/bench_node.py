@@ -52,7 +52,7 @@ def run_rate(rate_hz: float, seconds: float = RUN_SECONDS) -> dict:
     bench = rclpy.create_node('tdirb_bench')
     pub_w = bench.create_publisher(WrenchStamped, '/shaft/wrench', qos)
     pub_m = bench.create_publisher(Vector3Stamped, '/shaft/misalignment', qos)
-    sent, got, got_outer, last = {}, {}, {}, {}
+    sent, got, got_outer, last, solve_ms = {}, {}, {}, {}, []
     # roller_loads/outer has no header: its arrivals are matched in order with the
     # /diagnostics stamps (the node publishes both for every solved wrench, outer first).
     outer_times, diag_stamps = collections.deque(), collections.deque()
@@ -75,7 +75,6 @@ def run_rate(rate_hz: float, seconds: float = RUN_SECONDS) -> dict:
                 diag_stamps.append(stamp)
                 solve_ms.append(float(values['Solve time (ms)']))
                 match()
-    solve_ms = []
     bench.create_subscription(DiagnosticArray, '/diagnostics', on_diag, qos)
     bench.create_subscription(Float64MultiArray, '/roller_loads/outer', on_outer, qos)
     rng = np.random.default_rng(3)
