@@ -1032,6 +1032,9 @@ def _solve_batched(a, b):
     Solve A x = b for a stack of 3x3 A; b is (n, 3) or (n, 3, k) (LU, backward stable).
 
     Rollers whose matrix is numerically singular fall back to the least-squares solution.
+    The roller line searches keep LU; the joint step uses the cheaper adjugate
+    (:func:`_inverse_batched`). Using the adjugate here too moved one seeded case over a stall
+    boundary (outer-ring check C5 failed by 14 N against a 9 N tolerance).
     """
     vector = b.ndim == 2
     rhs = b[:, :, None] if vector else b
