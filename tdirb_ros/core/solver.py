@@ -27,7 +27,7 @@ Quasi-static sliced load distribution of a two-row tapered roller bearing (spec 
    from cold first, then from the warm state.
 
 Both paths share three devices for rollers at the edge of the load zone: a roller touching one
-raceway only restarts from its rest pose at the rib (fast path), a loaded roller off its rib
+raceway or none restarts from its rest pose at the rib (fast path), a loaded roller off its rib
 is seated on it with the rib load a balanced roller would have (fast path), and a light roller
 with no moment equilibrium in reach (the friction couple needs a wider contact than it has,
 spec 11) gets its tilt held and only its forces balanced.
@@ -702,11 +702,11 @@ class BearingModel:
         history = []
         locked = np.zeros(w.shape[0], dtype=bool)
         previous_err = None
+        r_g = loads + self._ring_force(ev)
+        err = float((np.abs(r_g) * inv_scale).max())
+        fixed = np.where(free, 0.0, target - delta)            # prescription still to reach
+        moving = bool(fixed.any())
         for it in range(max_iterations + 1):
-            r_g = loads + self._ring_force(ev)
-            err = float((np.abs(r_g) * inv_scale).max())
-            fixed = np.where(free, 0.0, target - delta)        # prescription still to reach
-            moving = bool(fixed.any())
             load = ev.q_i + ev.q_o + ev.q_f
             roller_err = self._roller_error(ev, w, locked)
             # A lightly loaded roller whose residual stopped falling and whose contact cannot
@@ -741,16 +741,17 @@ class BearingModel:
                 return delta, w, 'converged_stalled', it, it, err, ev
             if it == max_iterations or stalled:
                 break
-            step, d_w, du, limited = self._step(ev, r_g, free, scale, FAST_LIMITS, fixed,
+            step, d_w, du, limited = self._step(ev, r_g, free, scale, FAST_LIMITS,
+                                                fixed if moving else None,
                                                 accepted=~unconverged, locked=locked)
             # Tilts too: a light roller's tilt step (small rotational stiffness) would dig
             # its ends in; the roller end may move as far as its centre may.
             d_w = _clip_to_ring(du, d_w, FAST_ROLLER_REACH, 0.5 * self.geometry.l_we)
-            one_sided = (ev.q_i == 0.0) != (ev.q_o == 0.0)
-            idle = np.nonzero(one_sided)[0]
-            # Off the rib: loaded rollers are seated with a balanced roller's rib load, free
-            # ones (no contact at all) are moved along their axis to just touch the rib.
-            unseated = np.nonzero((ev.q_f == 0.0) & ~one_sided)[0]
+            # Rollers touching one raceway or none wait in their rest pose; loaded rollers
+            # off the rib are seated with a balanced roller's rib load.
+            both = (ev.q_i > 0.0) & (ev.q_o > 0.0)
+            idle = np.flatnonzero(~both)
+            unseated = np.flatnonzero(both & (ev.q_f == 0.0))
             if unseated.size:
                 seat = (self._flange_ratio[unseated] * ev.q_o[unseated] / self.geometry.c_f) \
                     ** (2.0 / 3.0)
@@ -771,11 +772,15 @@ class BearingModel:
                     w_try[unseated] += ((seat - d_f) / math.cos(self.geometry.mu0))[:, None] \
                         * self._axis[unseated]
                 ev_try = self._evaluate(self._all, u_try - w_try, w_try)
-                err_try = float((np.abs(loads + self._ring_force(ev_try)) * inv_scale).max())
+                r_try = loads + self._ring_force(ev_try)
+                err_try = float((np.abs(r_try) * inv_scale).max())
                 # A step that moves a prescription changes the problem: nothing to compare with.
                 if err_try <= err or halving == FAST_HALVINGS or moving:
                     break
-            delta, w, ev = delta_try, w_try, ev_try
+            if moving:
+                fixed = np.where(free, 0.0, target - delta_try)
+                moving = bool(fixed.any())
+            delta, w, ev, r_g, err = delta_try, w_try, ev_try, r_try, err_try
         return delta, w, 'fast_failed', it, it, err, ev
 
     def _newton(self, loads, free, delta, w, opts: SolverOptions, t0, persist_freeze=0.0):
