@@ -165,8 +165,8 @@ class SolverOptions:
 class _Eval:
     """Roller contact state for a set of rollers: residuals, loads and tangents (S-11..S-14)."""
 
-    __slots__ = ('r', 'a', 'p', 'ring', 'q_i', 'q_o', 'q_f', 'slices')
-    _per_roller = ('r', 'a', 'p', 'ring', 'q_i', 'q_o', 'q_f', 'slices')
+    __slots__ = ('r', 'r_raw', 'a', 'p', 'ring', 'q_i', 'q_o', 'q_f', 'slices')
+    _per_roller = ('r', 'r_raw', 'a', 'p', 'ring', 'q_i', 'q_o', 'q_f', 'slices')
 
     def take(self, idx, other: '_Eval') -> None:
         """Copy the per-roller arrays of ``other`` into rows ``idx`` of this state."""
@@ -182,11 +182,13 @@ class _RollerSet:
     (inner slices, outer slices) and the flange approach before the gaps (S-11): slice k of
     contact c has b_ck = a_c + l_k e3 with a_c = (n_c,r, n_c,z, 0) and l_k = -s s_k.
 
-    ``response_basis`` (n, 14, 24) maps the contact moments (Q_c, M_c = sum q s_k, sum q s_k^2,
-    S0..S2 = sum k (1, s_k, s_k^2) for c = i, o, then Q_f, k_f) to the ring force
-    G_i + G_f + mu Q_i f_i (3), the roller residual without regularisation (3, S-12), and the
-    tangents P and A without regularisation (9 + 9, S-14); K_c = S0 a a^T + S1 (a e^T + e a^T)
-    + S2 e e^T and grad Q_c = S0 a + S1 e with e = (0, 0, l).
+    ``response_basis`` (n, 18, 27) maps the contact moments (Q_c, M_c = sum q s_k, sum q s_k^2,
+    S0..S2 = sum k (1, s_k, s_k^2) for c = i, o, then Q_f, k_f), the roller motion w and a 1 to
+    the ring force G_i + G_f + mu Q_i f_i (3), the roller residual without regularisation
+    (3, S-12), the tangents P and A (9 + 9, S-14; A with the regularisation -k_reg) and the
+    regularised roller residual (3, S-12); K_c = S0 a a^T + S1 (a e^T + e a^T) + S2 e e^T and
+    grad Q_c = S0 a + S1 e with e = (0, 0, l). ``force_basis`` keeps the columns without P and
+    A (ring force and both residuals, 9).
     """
 
     __slots__ = ('approach_basis', 'response_basis', 'force_basis', 'b_f', 'per_row')
@@ -208,7 +210,7 @@ class _RollerSet:
             return (x[:, :, None] * y[:, None, :]).reshape(n, 9)
 
         f_i, f_o, b_f = geo.f_i, geo.f_o, geo.b_f
-        resp = np.zeros((n, 14, 24))
+        resp = np.zeros((n, 18, 27))
         ring_i = a_i + mu * f_i                              # per unit Q_i
         resp[:, 0, 0:3] = ring_i                             # Q_i
         resp[:, 1, 0:3] = e                                  # M_i
@@ -226,8 +228,11 @@ class _RollerSet:
         resp[:, 9, 15:24] = -(outer(a_o, a_o) - mu * outer(f_o, a_o))
         resp[:, 10, 15:24] = -(outer(a_o, e) + outer(e, a_o) - mu * outer(f_o, e))
         resp[:, 11, 15:24] = -outer(e, e)
+        resp[:, 17, 15:24] = -np.diag(geo.k_reg).ravel()         # A - k_reg (rows 14-16: w)
+        resp[:, :, 24:27] = resp[:, :, 3:6]
+        resp[:, 14:17, 24:27] = -np.diag(geo.k_reg)              # R - k_reg w
         self.response_basis = resp
-        self.force_basis = np.ascontiguousarray(resp[:, :, :6])
+        self.force_basis = np.ascontiguousarray(resp[:, :, np.r_[0:6, 24:27]])
         self.b_f = b_f
         # The bases differ only between the two rows (azimuth enters through T, not here):
         # for the whole bearing, one matmul per row instead of one per roller.
@@ -274,9 +279,9 @@ class BearingModel:
         self._moments = np.column_stack([np.ones_like(g.s_k), g.s_k, g.s_k ** 2])  # (n_s, 3)
         crown_gap = g.h_k + g.clearance
         self._gaps = np.concatenate([crown_gap, crown_gap, [g.flange_gap]])   # (2 n_s + 1,)
-        self._k_reg_matrix = np.diag(g.k_reg)
+        self._ones = np.ones((g.n_total, 1))                 # the constant column of coef
         self._roller_scale = np.array([1.0, 1.0, 2.0 / g.l_we])   # spec 7.3 scaled norm
-        self._k_reg_scaled = g.k_reg * self._roller_scale
+        self._roller_scale_held = self._roller_scale * [1.0, 1.0, 0.0]   # tilt held
         self._pose_map, self._pose_offset = _rest_pose(g)
         # Hertz pressure squared per newton of slice load, Pa^2/N (p0 is sqrt(q) times its
         # square root), for the slice loads laid out (row, roller, contact, slice).
@@ -361,9 +366,9 @@ class BearingModel:
         """Inner-ring motion at every roller centre, u = T delta (S-10), (n, 3)."""
         return (self._t_flat @ delta).reshape(-1, 3)
 
-    def _pose(self, u, idx=slice(None)):
-        """Rest pose of rollers ``idx`` for their inner-ring motion u (see _rest_pose), (n, 3)."""
-        return (self._pose_map[idx] @ u[:, :, None])[:, :, 0] + self._pose_offset[idx]
+    def _pose(self, u):
+        """Rest pose of every roller for the inner-ring motion u (see _rest_pose), (n, 3)."""
+        return (self._pose_map @ u[:, :, None])[:, :, 0] + self._pose_offset
 
     def _ring_force(self, ev: _Eval):
         """Sum over rollers of T^T g_j with g_j = -(G_i + G_f + mu Q_i f_i)  (S-13), (5,)."""
@@ -430,17 +435,18 @@ class BearingModel:
         n_s = q.shape[2]
         moments = (np.concatenate([q, k], axis=1).reshape(-1, n_s) @ self._moments) \
             .reshape(n, 12)
-        coef = np.concatenate([moments, q_f[:, None], k_f[:, None]], axis=1)
+        coef = np.concatenate([moments, q_f[:, None], k_f[:, None], w, self._ones[:n]], axis=1)
         out = rs.apply(1 if jacobian else 2, coef)
         ev = _Eval()
         ev.ring = out[:, 0:3]
-        ev.r = out[:, 3:6] - self.geometry.k_reg * w                       # S-12
+        ev.r_raw = out[:, 3:6]                                 # S-12 without regularisation
+        ev.r = out[:, -3:]                                     # S-12
         ev.q_i, ev.q_o, ev.q_f = moments[:, 0], moments[:, 3], q_f
         if not jacobian:
             ev.a = ev.p = None
             return ev
         ev.p = out[:, 6:15].reshape(n, 3, 3)
-        ev.a = out[:, 15:24].reshape(n, 3, 3) - self._k_reg_matrix
+        ev.a = out[:, 15:24].reshape(n, 3, 3)
         return ev
 
     def _active_set_direction(self, rs: _RollerSet, u, w, a, r):
@@ -476,17 +482,16 @@ class BearingModel:
             step = -_solve_batched(model.a, model.r)
         return _limit_roller_step(step, 1.0)[0]
 
-    def _roller_error(self, ev: _Eval, w, locked=None):
+    def _roller_error(self, ev: _Eval, locked=None):
         """
         Scaled roller residual, min of with and without regularisation (spec 7.3), (n,).
 
         Rollers in ``locked`` (n,) bool have their tilt held: only their forces count.
         """
-        scaled = ev.r * self._roller_scale
-        both = np.abs(np.stack([scaled, scaled + self._k_reg_scaled * w]))   # (2, n, 3)
+        scale = self._roller_scale
         if locked is not None and locked.any():
-            both[:, locked, 2] = 0.0
-        return both.max(axis=2).min(axis=0)
+            scale = np.where(locked[:, None], self._roller_scale_held, scale)
+        return np.minimum(np.abs(ev.r * scale).max(axis=1), np.abs(ev.r_raw * scale).max(axis=1))
 
     def _equilibrate(self, u, w, tol, max_iterations, load_floor=0.0, frozen=None,
                      locked=None, lock_below=0.0):
@@ -517,7 +522,7 @@ class BearingModel:
         ev = self._evaluate(rs, u - w, w)
         trust = np.ones(n)
         for it in range(max_iterations):
-            err = self._roller_error(ev, w, locked)
+            err = self._roller_error(ev, locked)
             load = ev.q_i + ev.q_o + ev.q_f
             active = (err > tol) & (load >= floor) & ~frozen
             if not active.any():
@@ -576,7 +581,7 @@ class BearingModel:
             trust[idx[grow]] = np.minimum(trust[idx[grow]] * 2.0, 64.0)
             shrink = alpha < 1.0
             trust[idx[shrink]] = np.maximum(trust[idx[shrink]] * 0.5, 1.0)
-        err = self._roller_error(ev, w, locked)
+        err = self._roller_error(ev, locked)
         active = (err > tol) & (ev.q_i + ev.q_o + ev.q_f >= floor) & ~frozen
         return w, ev, not active.any(), frozen, locked, max_iterations
 
@@ -628,31 +633,36 @@ class BearingModel:
         them far on their nearly singular A); they only follow the ring. Rollers in ``locked``
         keep their tilt (their tangent is condensed over the translations only).
         """
-        a_inv = _inverse_batched(ev.a, locked)
-        a_inv_p = a_inv @ ev.p
-        a_inv_r = a_inv @ ev.r[:, :, None]                          # (n, 3, 1)
+        # Block elimination in one pass: x = A^-1 [P T | R] (n, 3, 6) and y = P x give the
+        # condensed tangent T^T P (I + A^-1 P) T and T^T P A^-1 R together, and the roller
+        # predictor dw = -A^-1 (R + P T d_delta) = -x [d_delta; 1].
+        p_t = ev.p @ self.geometry.t_matrix                          # (n, 3, 5)
+        x = _inverse_batched(ev.a, locked) @ np.concatenate([p_t, ev.r[:, :, None]], axis=2)
         if accepted is not None:
-            a_inv_r[accepted] = 0.0
-        m = ev.p + ev.p @ a_inv_p                                   # P (I + A^-1 P)
-        t_t = self._t_flat_t
-        k_c = -(t_t @ (m @ self.geometry.t_matrix).reshape(-1, 5))
-        rhs = (t_t @ (ev.p @ a_inv_r).reshape(-1)) - r_g
-        step = np.zeros(5)
+            x[accepted, :, 5] = 0.0
+        y = ev.p @ x
+        y[:, :, :5] += p_t
+        condensed = self._t_flat_t @ y.reshape(-1, 6)                 # (5, 6)
+        k_c = -condensed[:, :5]
+        rhs = condensed[:, 5] - r_g
+        extended = np.zeros(6)                                        # (d_delta, 1)
+        extended[5] = 1.0
+        step = extended[:5]
         if fixed is not None:
             step[~free] = fixed[~free]
             rhs -= k_c @ step
         try:
             step[free] = np.linalg.solve(k_c[free][:, free], rhs[free])
-            if not np.isfinite(step).all():
+            if not math.isfinite(float(step.sum())):
                 raise np.linalg.LinAlgError
         except np.linalg.LinAlgError:
             # No stiffness yet (nothing in contact): push along the unbalanced load.
             step[free] = r_g[free] / scale[free]
-        ratio = (np.abs(step) / limits).max()
+        ratio = float((np.abs(step) / limits).max())
         if ratio > 1.0:
             step /= ratio
         du = self._u(step)
-        d_w = -(a_inv_r + a_inv_p @ du[:, :, None])[:, :, 0]
+        d_w = -(x @ extended)
         return step, d_w, du, ratio > 1.0
 
     def _continuation(self, loads, target, free, delta, w, cache, opts):
@@ -708,7 +718,7 @@ class BearingModel:
         moving = bool(fixed.any())
         for it in range(max_iterations + 1):
             load = ev.q_i + ev.q_o + ev.q_f
-            roller_err = self._roller_error(ev, w, locked)
+            roller_err = self._roller_error(ev, locked)
             # A lightly loaded roller whose residual stopped falling and whose contact cannot
             # carry the friction couple has no moment equilibrium in reach (spec 11): hold its
             # tilt and balance its forces only.
@@ -719,7 +729,7 @@ class BearingModel:
                     lock[lock] = self._couple_out_of_reach(ev, np.nonzero(lock)[0])
                     if lock.any():
                         locked |= lock
-                        roller_err = self._roller_error(ev, w, locked)
+                        roller_err = self._roller_error(ev, locked)
             previous_err = roller_err
             unconverged = (roller_err > tol_r) & (load >= floor)
             # Edge rollers carrying < SMALL_ROLLER_LOAD F_ref are tolerated unbalanced while
@@ -750,7 +760,7 @@ class BearingModel:
             # Rollers touching one raceway or none wait in their rest pose; loaded rollers
             # off the rib are seated with a balanced roller's rib load.
             both = (ev.q_i > 0.0) & (ev.q_o > 0.0)
-            idle = np.flatnonzero(~both)
+            idle = None if both.all() else ~both[:, None]
             unseated = np.flatnonzero(both & (ev.q_f == 0.0))
             if unseated.size:
                 seat = (self._flange_ratio[unseated] * ev.q_o[unseated] / self.geometry.c_f) \
@@ -764,8 +774,8 @@ class BearingModel:
                     delta_try[~free] = target[~free]          # exactly, not up to rounding
                 w_try = w + alpha * d_w
                 u_try = self._u(delta_try)
-                if idle.size:
-                    w_try[idle] = self._pose(u_try[idle], idle)
+                if idle is not None:
+                    w_try = np.where(idle, self._pose(u_try), w_try)
                 if unseated.size:
                     d_f = np.einsum('ij,ij->i', u_try[unseated] - w_try[unseated],
                                     self._all.b_f[unseated]) - self.geometry.flange_gap
@@ -974,16 +984,13 @@ def _clip_to_ring(du, dw, min_reach, half_length=None):
     tilt is limited too, to max(|du_rot|, reach / half_length).
     """
     a_u, a_w = np.abs(du), np.abs(dw)
-    limit = np.empty_like(a_u)
-    limit[:, 0] = np.maximum(a_u[:, :2].max(axis=1), min_reach)
-    limit[:, 1] = limit[:, 0]
-    limit[:, 2] = np.inf if half_length is None else \
-        np.maximum(a_u[:, 2], limit[:, 0] / half_length)
-    if (a_w <= limit).all():
+    reach = np.maximum(a_u[:, :2].max(axis=1), min_reach)
+    excess = a_w[:, :2].max(axis=1) / reach           # > 1 where the roller goes too far
+    if half_length is not None:
+        excess = np.maximum(excess, a_w[:, 2] / np.maximum(a_u[:, 2], reach / half_length))
+    if excess.max() <= 1.0:
         return dw                                    # the usual case: nothing to clip
-    with np.errstate(divide='ignore'):
-        clip = np.minimum((limit / a_w).min(axis=1), 1.0)
-    return dw * clip[:, None]
+    return dw / np.maximum(excess, 1.0)[:, None]
 
 
 def _adjugate_index():
