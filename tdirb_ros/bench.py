@@ -98,6 +98,40 @@ def _reference_costs(model):
     return out
 
 
+class StealMeter:
+    """
+    Share of CPU time the hypervisor took from this VM ("steal" in /proc/stat) since start.
+
+    The same code has run up to 2x slower on this VM from one hour to the next; steal is one
+    cause a reader can check (it was 0 % in runs that were slow too), so every section of the
+    report says how much was stolen while it ran, beside the reference evaluation cost.
+    """
+
+    def __init__(self):
+        self.start = self._read()
+
+    @staticmethod
+    def _read():
+        try:
+            fields = Path('/proc/stat').read_text().split('\n', 1)[0].split()[1:]
+            ticks = [int(v) for v in fields[:8]]        # user .. steal (guest is in user)
+            return ticks[7], sum(ticks)
+        except (OSError, ValueError, IndexError):
+            return None
+
+    def share(self):
+        """Stolen share of all CPU time since start [%], or None where /proc/stat is missing."""
+        end = self._read()
+        if self.start is None or end is None or end[1] <= self.start[1]:
+            return None
+        return 100.0 * (end[0] - self.start[0]) / (end[1] - self.start[1])
+
+    def line(self):
+        share = self.share()
+        return 'CPU time stolen by the hypervisor while this section ran: ' + (
+            'not available.' if share is None else f'{share:.0f} %.')
+
+
 def _cpu_model():
     try:
         for line in Path('/proc/cpuinfo').read_text().splitlines():
@@ -146,6 +180,7 @@ def _replay_section():
              '| input | wrenches | solved | failed | time s | wrench messages/s | peak RSS MB |',
              '|---|---|---|---|---|---|---|']
     bundled = Path(__file__).resolve().parents[1] / 'bags' / 'paper_axial_sweep'
+    steal = StealMeter()
     with tempfile.TemporaryDirectory() as tmp:
         big = Path(tmp) / 'long_axial_sweep'
         # 10 000 wrenches + 10 000 misalignments at 20 Hz (500 s), case (a)-type loads.
@@ -161,7 +196,8 @@ def _replay_section():
                          f'{r["maxrss_mb"]:.0f} |')
             print(lines[-1], file=sys.stderr)
     lines += ['', 'Target (issue 3): >= 500 wrench messages/s for case (a)-type loads; memory '
-              'independent of bag length (compare the two peak RSS figures).', '']
+              'independent of bag length (compare the two peak RSS figures).', '',
+              steal.line(), '']
     return lines
 
 
@@ -170,6 +206,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog='python -m tdirb_ros.bench', description=__doc__)
     parser.add_argument('--output', type=Path, default=Path('BENCHMARKS.md'))
     args = parser.parse_args(argv)
+    steal = StealMeter()
     model = BearingModel()
     model.solve(_sweeps()['case (a)'][0])      # warm up imports and caches
     eval_us, step_us = _reference_costs(model)
@@ -188,7 +225,7 @@ def main(argv=None) -> int:
         f'- repeats: {REPEATS} passes over each sweep',
         f'- speed of this machine during the run: one evaluation of all 80 rollers '
         f'{eval_us:.0f} us, one joint Newton step {step_us:.0f} us (this VM is noisy: the same '
-        'code has measured 74-116 us for the evaluation on different runs; compare these, and '
+        'evaluation has measured 74-122 us in different runs; compare these, and '
         'the machine-free evaluation counts below, before comparing times)',
         '',
         '## Solver (paper bearing, Z = 40 x 2 rows, 30 slices)',
@@ -208,6 +245,8 @@ def main(argv=None) -> int:
         'Targets (issue 2): warm median <= 1 ms (case a), <= 3 ms (case b); cold <= 20 ms. '
         '"Evaluations" counts evaluations of the roller contacts in whole-bearing '
         'equivalents (a line search on 3 rollers counts 3/80).',
+        '',
+        steal.line(),
         '',
         '## Where the time goes (warm case (b) sweep, cProfile, share of total own time)',
         '',

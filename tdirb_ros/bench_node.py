@@ -34,6 +34,8 @@ import time
 
 import numpy as np
 
+from .bench import StealMeter
+
 RUN_SECONDS = 30.0
 
 
@@ -145,17 +147,20 @@ def node_section(rates=(50.0, 100.0, 200.0, 400.0)) -> list:
              'per rate)', '',
              '| rate Hz | published | answered | outer median ms | outer p99 ms | diagnostics '
              'median / p99 / max ms | median first / last sixth ms | in-node solve median / '
-             'p99 ms | node dropped | node failed |',
-             '|---|---|---|---|---|---|---|---|---|---|']
+             'p99 ms | node dropped | node failed | CPU stolen % |',
+             '|---|---|---|---|---|---|---|---|---|---|---|']
     sustained = None
     for rate in rates:
+        steal = StealMeter()
         r = run_rate(rate)
+        stolen = steal.share()
         lines.append(f'| {r["rate"]:.0f} | {r["published"]} | {r["answered"]} | '
                      f'{r["outer_median_ms"]:.2f} | {r["outer_p99_ms"]:.2f} | '
                      f'{r["median_ms"]:.2f} / {r["p99_ms"]:.2f} / {r["max_ms"]:.1f} | '
                      f'{r["first_ms"]:.2f} / {r["last_ms"]:.2f} | '
                      f'{r["solve_median_ms"]:.2f} / {r["solve_p99_ms"]:.2f} | '
-                     f'{r["dropped"]} | {r["failed"]} |')
+                     f'{r["dropped"]} | {r["failed"]} | '
+                     f'{"n/a" if stolen is None else f"{stolen:.0f}"} |')
         print(lines[-1], file=sys.stderr)
         kept_up = (r['answered'] == r['published'] and str(r['dropped']) == '0'
                    and r['last_ms'] < 3.0 * max(r['first_ms'], 1.0))
@@ -166,7 +171,8 @@ def node_section(rates=(50.0, 100.0, 200.0, 400.0)) -> list:
               'with the /diagnostics stamps, which arrive last). "Sustained" = every wrench '
               'answered, none dropped, and the last-sixth median latency below 3x the '
               'first-sixth one (no growing backlog). The in-node solve time is the one the '
-              'node reports in its diagnostics. '
+              'node reports in its diagnostics; "CPU stolen" is the share the hypervisor took '
+              'from this VM during that run. '
               'Highest rate sustained here: '
               + (f'{sustained:.0f} Hz.' if sustained else 'none of the rates tried.'),
               'Targets (issue 4): p99 <= 10 ms at 50 Hz; >= 200 Hz sustained.', '']
