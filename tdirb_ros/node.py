@@ -273,6 +273,9 @@ class BearingMonitorNode(Node):
         now = time.monotonic()
         if rate <= 0.0 or now - self.last_marker_wall < 1.0 / rate:
             return
+        # Nobody is looking (no RViz): skip the 80 markers, about 1.5 ms per array here.
+        if self.pub_markers.get_subscription_count() == 0:
+            return
         self.last_marker_wall = now
         if self.markers is None:
             self.markers = self._marker_template()

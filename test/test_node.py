@@ -344,6 +344,14 @@ def test_console_script_runs_and_stops_cleanly_on_sigterm(tmp_path):
         ctx.try_shutdown()
 
 
+def test_load_zone_markers_are_skipped_without_a_subscriber(ros):
+    executor, node, probe = ros(tilt_source='wrench', marker_rate=100.0)
+    probe.send_wrench(T0_NS)
+    assert spin_until(executor, lambda: probe.outer)
+    assert node.pub_markers.get_subscription_count() == 0
+    assert node.markers is None              # never built: nobody was listening
+
+
 def test_load_zone_markers_follow_the_loads(ros):
     from visualization_msgs.msg import MarkerArray
     executor, node, probe = ros(tilt_source='wrench', marker_rate=100.0)
