@@ -72,8 +72,13 @@ FAST_LIMITS = 8.0 * np.array([0.05, 0.05, 0.05, 5e-4, 5e-4])
 # bundled axial-sweep replay: this pair needed the fewest evaluations (7.9 per wrench then).
 FAST_SPAN = 5
 FAST_RATIO = 0.9
-# Halvings of a fast-path step whose ring residual grew.
+# Halvings of a fast-path step whose ring residual grew more than FAST_GROWTH times. Near
+# convergence a small growth usually comes from an edge roller moved to its rest pose or seat,
+# which a shorter step does not undo; backtracking then only cost evaluations. Tried 1, 2, 3,
+# 4, 10 (and 0-1 halvings): 2 gave the fewest evaluations on the node-like stream (p99 15 -> 12
+# per solve) and the case (b) sweep (max 57 -> 18), and no more on the replays.
 FAST_HALVINGS = 3
+FAST_GROWTH = 2.0
 # Smallest per-roller step allowed in the fast path, mm (the spec's inner step limit); the
 # tilt limit follows as this over half the roller length. Tried 0.05 and 0.1: no better.
 FAST_ROLLER_REACH = 0.02
@@ -765,8 +770,9 @@ class BearingModel:
             if unseated.size:
                 seat = (self._flange_ratio[unseated] * ev.q_o[unseated] / self.geometry.c_f) \
                     ** (2.0 / 3.0)
-            # Backtrack the joint step while the ring residual grows (a roller entering or
-            # leaving contact at the edge of the load zone makes the full step overshoot).
+            # Backtrack the joint step while the ring residual grows by more than FAST_GROWTH (a
+            # roller entering or leaving contact at the edge of the load zone makes the full
+            # step overshoot).
             for halving in range(FAST_HALVINGS + 1):
                 alpha = 0.5 ** halving
                 delta_try = delta + alpha * step
@@ -785,7 +791,7 @@ class BearingModel:
                 r_try = loads + self._ring_force(ev_try)
                 err_try = float((np.abs(r_try) * inv_scale).max())
                 # A step that moves a prescription changes the problem: nothing to compare with.
-                if err_try <= err or halving == FAST_HALVINGS or moving:
+                if err_try <= FAST_GROWTH * err or halving == FAST_HALVINGS or moving:
                     break
             if moving:
                 fixed = np.where(free, 0.0, target - delta_try)
