@@ -170,8 +170,8 @@ class SolverOptions:
 class _Eval:
     """Roller contact state for a set of rollers: residuals, loads and tangents (S-11..S-14)."""
 
-    __slots__ = ('r', 'r_raw', 'a', 'p', 'ring', 'q_i', 'q_o', 'q_f', 'slices')
-    _per_roller = ('r', 'r_raw', 'a', 'p', 'ring', 'q_i', 'q_o', 'q_f', 'slices')
+    __slots__ = ('r', 'residuals', 'a', 'p', 'ring', 'q_i', 'q_o', 'q_f', 'slices')
+    _per_roller = ('r', 'residuals', 'a', 'p', 'ring', 'q_i', 'q_o', 'q_f', 'slices')
 
     def take(self, idx, other: '_Eval') -> None:
         """Copy the per-roller arrays of ``other`` into rows ``idx`` of this state."""
@@ -189,11 +189,10 @@ class _RollerSet:
 
     ``response_basis`` (n, 18, 27) maps the contact moments (Q_c, M_c = sum q s_k, sum q s_k^2,
     S0..S2 = sum k (1, s_k, s_k^2) for c = i, o, then Q_f, k_f), the roller motion w and a 1 to
-    the ring force G_i + G_f + mu Q_i f_i (3), the roller residual without regularisation
-    (3, S-12), the tangents P and A (9 + 9, S-14; A with the regularisation -k_reg) and the
-    regularised roller residual (3, S-12); K_c = S0 a a^T + S1 (a e^T + e a^T) + S2 e e^T and
-    grad Q_c = S0 a + S1 e with e = (0, 0, l). ``force_basis`` keeps the columns without P and
-    A (ring force and both residuals, 9).
+    the ring force G_i + G_f + mu Q_i f_i (3), the roller residual R_w (3, S-12), the same
+    without the regularisation -k_reg w (3), and the tangents P and A (9 + 9, S-14; A with the
+    regularisation); K_c = S0 a a^T + S1 (a e^T + e a^T) + S2 e e^T and grad Q_c = S0 a + S1 e
+    with e = (0, 0, l). ``force_basis`` is its first 9 columns (ring force and residuals).
     """
 
     __slots__ = ('approach_basis', 'response_basis', 'force_basis', 'b_f', 'per_row')
@@ -236,8 +235,10 @@ class _RollerSet:
         resp[:, 17, 15:24] = -np.diag(geo.k_reg).ravel()         # A - k_reg (rows 14-16: w)
         resp[:, :, 24:27] = resp[:, :, 3:6]
         resp[:, 14:17, 24:27] = -np.diag(geo.k_reg)              # R - k_reg w
+        # Order the outputs as ring force, R_w, R_w without regularisation, P, A.
+        resp = np.ascontiguousarray(resp[:, :, np.r_[0:3, 24:27, 3:24]])
         self.response_basis = resp
-        self.force_basis = np.ascontiguousarray(resp[:, :, np.r_[0:6, 24:27]])
+        self.force_basis = np.ascontiguousarray(resp[:, :, :9])
         self.b_f = b_f
         # The bases differ only between the two rows (azimuth enters through T, not here):
         # for the whole bearing, one matmul per row instead of one per roller.
@@ -444,14 +445,14 @@ class BearingModel:
         out = rs.apply(1 if jacobian else 2, coef)
         ev = _Eval()
         ev.ring = out[:, 0:3]
-        ev.r_raw = out[:, 3:6]                                 # S-12 without regularisation
-        ev.r = out[:, -3:]                                     # S-12
+        ev.residuals = out[:, 3:9].reshape(n, 2, 3)            # S-12, with and without k_reg w
+        ev.r = ev.residuals[:, 0]
         ev.q_i, ev.q_o, ev.q_f = moments[:, 0], moments[:, 3], q_f
         if not jacobian:
             ev.a = ev.p = None
             return ev
-        ev.p = out[:, 6:15].reshape(n, 3, 3)
-        ev.a = out[:, 15:24].reshape(n, 3, 3)
+        ev.p = out[:, 9:18].reshape(n, 3, 3)
+        ev.a = out[:, 18:27].reshape(n, 3, 3)
         return ev
 
     def _active_set_direction(self, rs: _RollerSet, u, w, a, r):
@@ -495,8 +496,8 @@ class BearingModel:
         """
         scale = self._roller_scale
         if locked is not None and locked.any():
-            scale = np.where(locked[:, None], self._roller_scale_held, scale)
-        return np.minimum(np.abs(ev.r * scale).max(axis=1), np.abs(ev.r_raw * scale).max(axis=1))
+            scale = np.where(locked[:, None, None], self._roller_scale_held, scale)
+        return np.minimum.reduce(np.maximum.reduce(np.abs(ev.residuals * scale), axis=2), axis=1)
 
     def _equilibrate(self, u, w, tol, max_iterations, load_floor=0.0, frozen=None,
                      locked=None, lock_below=0.0):
@@ -718,7 +719,7 @@ class BearingModel:
         locked = np.zeros(w.shape[0], dtype=bool)
         previous_err = None
         r_g = loads + self._ring_force(ev)
-        err = float((np.abs(r_g) * inv_scale).max())
+        err = _max_abs(r_g * inv_scale)
         fixed = np.where(free, 0.0, target - delta)            # prescription still to reach
         moving = bool(fixed.any())
         for it in range(max_iterations + 1):
@@ -789,7 +790,7 @@ class BearingModel:
                         * self._axis[unseated]
                 ev_try = self._evaluate(self._all, u_try - w_try, w_try)
                 r_try = loads + self._ring_force(ev_try)
-                err_try = float((np.abs(r_try) * inv_scale).max())
+                err_try = _max_abs(r_try * inv_scale)
                 # A step that moves a prescription changes the problem: nothing to compare with.
                 if err_try <= FAST_GROWTH * err or halving == FAST_HALVINGS or moving:
                     break
@@ -990,13 +991,19 @@ def _clip_to_ring(du, dw, min_reach, half_length=None):
     tilt is limited too, to max(|du_rot|, reach / half_length).
     """
     a_u, a_w = np.abs(du), np.abs(dw)
-    reach = np.maximum(a_u[:, :2].max(axis=1), min_reach)
-    excess = a_w[:, :2].max(axis=1) / reach           # > 1 where the roller goes too far
+    reach = np.maximum(np.maximum(a_u[:, 0], a_u[:, 1]), min_reach)
+    excess = np.maximum(a_w[:, 0], a_w[:, 1]) / reach   # > 1 where the roller goes too far
     if half_length is not None:
         excess = np.maximum(excess, a_w[:, 2] / np.maximum(a_u[:, 2], reach / half_length))
-    if excess.max() <= 1.0:
+    if np.maximum.reduce(excess) <= 1.0:
         return dw                                    # the usual case: nothing to clip
     return dw / np.maximum(excess, 1.0)[:, None]
+
+
+def _max_abs(v) -> float:
+    """Largest |v_i| of a short vector (the 5 ring DOFs), NaN if any is; no numpy overhead."""
+    values = [abs(x) for x in v.tolist()]
+    return max(values) if sum(values) == sum(values) else math.nan     # NaN != NaN
 
 
 def _adjugate_index():
@@ -1035,8 +1042,8 @@ def _inverse_batched(a, locked=None):
     f = a.reshape(-1, 9)
     g = f[:, _ADJ].reshape(-1, 4, 9)
     adj = g[:, 0] * g[:, 1] - g[:, 2] * g[:, 3]
-    det = (f[:, :3] * adj[:, ::3]).sum(axis=1)
-    if det.all() and np.isfinite(det).all():
+    det = np.add.reduce(f[:, :3] * adj[:, ::3], axis=1)
+    if np.minimum.reduce(np.abs(det)) > 0.0 and math.isfinite(np.add.reduce(det)):
         return (adj / det[:, None]).reshape(-1, 3, 3)
     with np.errstate(divide='ignore', invalid='ignore'):
         inv = adj / det[:, None]
