@@ -14,6 +14,7 @@
     pressure_error_pa: 4.0e9      # Pa, ERROR (ISO 76 static limit, roller bearings)
     max_solve_time: 0.05          # s per message
     max_iterations: 60
+    max_backlog: 32               # wrenches solved in order after falling behind (1 = newest only)
     frame_id: ''                  # expected input frame ('' = any)
     hardware_id: tdirb
     marker_frame: bearing

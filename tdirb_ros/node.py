@@ -155,6 +155,10 @@ class BearingMonitorNode(Node):
         self.declare_parameter('max_iterations', 60, ParameterDescriptor(
             description='outer Newton iterations of one solve', integer_range=[IntegerRange(
                 from_value=1, to_value=1000, step=1)]))
+        self.declare_parameter('max_backlog', 32, ParameterDescriptor(
+            description='wrenches solved in order when the node falls behind; older ones are '
+            'dropped (1 = solve only the newest)', integer_range=[IntegerRange(
+                from_value=1, to_value=1000, step=1)]))
         self.declare_parameter('frame_id', '', ParameterDescriptor(
             description="expected header.frame_id of the inputs ('' = any)"))
         self.declare_parameter('hardware_id', 'tdirb', ParameterDescriptor(
@@ -232,12 +236,13 @@ class BearingMonitorNode(Node):
             decided = list(self.pairer.ready(time.monotonic()))
             if not decided:
                 return
-            # Solve the newest; the older decided ones are dropped (counted) - the node
-            # never builds an unbounded backlog when messages come faster than solves.
-            self.dropped += len(decided) - 1
-            wrench, misalignment = decided[-1]
-            outcome = self.core.process(wrench, misalignment)
-            self._publish(outcome)
+            # Solve the newest max_backlog in stamp order, each warm-started from the one
+            # before (a node that fell behind after a slow solve catches up); older ones are
+            # dropped (counted) - the backlog never grows without bound.
+            keep = self.get_parameter('max_backlog').value
+            self.dropped += max(0, len(decided) - keep)
+            for wrench, misalignment in decided[-keep:]:
+                self._publish(self.core.process(wrench, misalignment))
         except Exception as err:        # a callback must never kill the node
             self.core.failed += 1
             self.get_logger().error(f'unexpected error while solving: {err!r}',
@@ -378,6 +383,12 @@ def main(args=None) -> int:
     except InvalidParameterValueException as err:
         print(f'bearing_monitor: error: {err}', file=sys.stderr)
         return 2
+    except Exception:
+        # A signal shuts the context down while spin() may be building its wait set; rclpy
+        # then raises RCLError ("the given context is not valid") instead of
+        # ExternalShutdownException (seen about 1 stop in 5 here). That is still a clean stop.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()

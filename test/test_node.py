@@ -288,7 +288,7 @@ def test_burst_every_message_is_accounted_for(ros):
 
 
 def test_backlog_solves_the_newest_and_counts_the_rest_as_dropped(ros):
-    executor, node, probe = ros(tilt_source='wrench')
+    executor, node, probe = ros(tilt_source='wrench', max_backlog=1)
     for k in range(200):             # 200 wrenches arrive before the node can solve one
         msg = WrenchStamped()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(T0_NS + k * 10**6, 10**9)
@@ -299,6 +299,21 @@ def test_backlog_solves_the_newest_and_counts_the_rest_as_dropped(ros):
     assert (node.core.solved, node.dropped, node.received) == (1, 199, 200)
     assert spin_until(executor, lambda: probe.outer)
     assert np.array(probe.outer[0].data).max() > 0.0
+
+
+def test_a_short_backlog_is_solved_in_order(ros):
+    executor, node, probe = ros(tilt_source='wrench', max_backlog=5)
+    for k in range(8):               # 8 wrenches arrive before the node can solve one
+        msg = WrenchStamped()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(T0_NS + k * 10**6, 10**9)
+        msg.wrench.force.x, msg.wrench.force.z = 1090e3, 400e3 + 10e3 * k
+        node._enqueue_wrench(msg)
+    node._solve_ready()              # the newest 5 in stamp order, the oldest 3 dropped
+    assert (node.core.solved, node.dropped, node.received) == (5, 3, 8)
+    assert spin_until(executor, lambda: len(probe.outer) == 5)
+    # In order: the total outer-ring load grows with Fz from one message to the next.
+    totals = [sum(m.data) for m in probe.outer]
+    assert totals == sorted(totals) and totals[0] < totals[-1]
 
 
 def test_an_exception_in_a_callback_does_not_kill_the_node(ros, monkeypatch):
@@ -335,7 +350,8 @@ def test_console_script_runs_and_stops_cleanly_on_sigterm(tmp_path):
             spin_until(executor, lambda: probe.outer, 0.2)
         assert probe.outer, 'no output from the bearing_monitor process'
         proc.send_signal(signal.SIGTERM)
-        assert proc.wait(timeout=15) == 0
+        code = proc.wait(timeout=15)
+        assert code == 0, proc.stderr.read()[-3000:]
     finally:
         if proc.poll() is None:
             proc.kill()
