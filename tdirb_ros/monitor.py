@@ -27,6 +27,7 @@ messages seen live give the same outputs.
 
 from __future__ import annotations
 
+import bisect
 from collections import deque
 from dataclasses import dataclass, field, fields
 import math
@@ -184,12 +185,20 @@ class Pairer:
         """Return the sample nearest in stamp to ``stamp_ns`` (None if there is none)."""
         if not self.samples:
             return None
-        return min(self.samples, key=lambda s: abs(s.stamp_ns - stamp_ns))
+        # The samples are in stamp order: only the two around stamp_ns can be nearest (the
+        # earlier wins a tie). A scan over all kept samples cost ~60 us per wrench at 200 Hz.
+        i = bisect.bisect_left(self.samples, stamp_ns, key=_stamp)
+        around = [self.samples[j] for j in (i - 1, i) if 0 <= j < len(self.samples)]
+        return min(around, key=lambda s: abs(s.stamp_ns - stamp_ns))
 
     def _forget_before(self, stamp_ns: int) -> None:
         # Keep at least one sample so that staleness can still be reported.
         while len(self.samples) > 1 and self.samples[1].stamp_ns < stamp_ns:
             self.samples.popleft()
+
+
+def _stamp(sample: MisalignmentSample) -> int:
+    return sample.stamp_ns
 
 
 class MonitorCore:

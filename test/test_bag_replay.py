@@ -125,6 +125,24 @@ def test_stale_misalignment_is_not_used(tmp_path, paper_model):
     assert diags[1].status[2].level == 1 and 'stale' in diags[1].status[2].message
 
 
+def test_the_nearest_misalignment_is_the_nearest_in_stamp():
+    from tdirb_ros.messages import MisalignmentSample
+    from tdirb_ros.monitor import Pairer
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        pairer = Pairer(MonitorSettings())
+        stamps = np.sort(rng.choice(10**6, size=int(rng.integers(1, 30)), replace=False))
+        for s in stamps:
+            pairer.add_misalignment(MisalignmentSample(int(s), '', 0.0, 0.0, 0.0, None))
+        query = int(rng.integers(-10**5, 11 * 10**5))
+        scan = min(pairer.samples, key=lambda m: abs(m.stamp_ns - query))   # first wins ties
+        assert pairer.nearest(query) is scan
+    pairer = Pairer(MonitorSettings())
+    for s in (100, 200):
+        pairer.add_misalignment(MisalignmentSample(s, '', 0.0, 0.0, 0.0, None))
+    assert pairer.nearest(150).stamp_ns == 100          # a tie goes to the earlier sample
+
+
 def test_pairing_uses_header_stamps_not_arrival(tmp_path, paper_model):
     # The misalignment of each wrench arrives (log time) *before* the previous wrench's,
     # but its header stamp is 5 ms after its own wrench: pairing must follow the stamps.
