@@ -54,7 +54,7 @@ def run_rate(rate_hz: float, seconds: float = RUN_SECONDS) -> dict:
     bench = rclpy.create_node('tdirb_bench')
     pub_w = bench.create_publisher(WrenchStamped, '/shaft/wrench', qos)
     pub_m = bench.create_publisher(Vector3Stamped, '/shaft/misalignment', qos)
-    sent, got, got_outer, last, solve_ms = {}, {}, {}, {}, []
+    sent, got, got_outer, last, solve_ms, heard = {}, {}, {}, {}, [], []
     # roller_loads/outer has no header: its arrivals are matched in order with the
     # /diagnostics stamps (the node publishes both for every solved wrench, outer first).
     outer_times, diag_stamps = collections.deque(), collections.deque()
@@ -68,6 +68,7 @@ def run_rate(rate_hz: float, seconds: float = RUN_SECONDS) -> dict:
         match()
 
     def on_diag(msg):
+        heard.append(True)
         if msg.status and msg.status[-1].name == 'bearing_monitor: solver':
             stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
             got[stamp] = time.monotonic()
@@ -82,8 +83,12 @@ def run_rate(rate_hz: float, seconds: float = RUN_SECONDS) -> dict:
     rng = np.random.default_rng(3)
     try:
         deadline = time.monotonic() + 20.0
-        while time.monotonic() < deadline and (pub_w.get_subscription_count() == 0
-                                               or pub_m.get_subscription_count() == 0):
+        # Both directions matched before the first wrench: the node subscribes to ours, and
+        # its diagnostics reach us (its STALE status, once a second before any wrench; else
+        # the first answers would be lost to discovery, not to the node).
+        while time.monotonic() < deadline and (
+                pub_w.get_subscription_count() == 0 or pub_m.get_subscription_count() == 0
+                or not heard or bench.count_publishers('/roller_loads/outer') == 0):
             rclpy.spin_once(bench, timeout_sec=0.05)
         period = 1.0 / rate_hz
         start = time.monotonic()
