@@ -31,7 +31,7 @@ import bisect
 from collections import deque
 from dataclasses import dataclass, field, fields
 import math
-from typing import Deque, List, Optional, Tuple
+from typing import Callable, Deque, List, Optional, Tuple, Union
 
 from .core import BearingModel, InputError, LoadCase, SolveResult, SolverOptions, SolveState
 from .messages import MisalignmentSample, WrenchSample
@@ -109,15 +109,28 @@ class Status:
     values: List[Tuple[str, str]] = field(default_factory=list)
 
 
-@dataclass
 class Outcome:
-    """What one wrench produced: a result (or None) and the diagnostics for it."""
+    """
+    What one wrench produced: a result (or None) and the diagnostics for it.
 
-    wrench: WrenchSample
-    result: Optional[SolveResult]
-    statuses: List[Status]
-    tilt_source: str
-    misalignment_age: Optional[float]
+    ``statuses`` may be given as a function: they are then formatted on first use, so that
+    the node can publish the roller arrays before it spends time on the text.
+    """
+
+    def __init__(self, wrench: WrenchSample, result: Optional[SolveResult],
+                 statuses: Union[List[Status], Callable[[], List[Status]]], tilt_source: str,
+                 misalignment_age: Optional[float]):
+        self.wrench = wrench
+        self.result = result
+        self._statuses = statuses
+        self.tilt_source = tilt_source
+        self.misalignment_age = misalignment_age
+
+    @property
+    def statuses(self) -> List[Status]:
+        if callable(self._statuses):
+            self._statuses = self._statuses()
+        return self._statuses
 
 
 class Pairer:
@@ -251,15 +264,15 @@ class MonitorCore:
         else:
             self.failed += 1
             self.state = None                  # reset the warm start after a failure
-        statuses = row_statuses(result, s) + [
-            self._solver_status(result, wrench, source, age)]
-        return Outcome(wrench, result, statuses, source, age)
+        counts = self._counts()                    # as of this solve, whenever formatted
+        return Outcome(wrench, result, lambda: row_statuses(result, s) + [
+            self._solver_status(result, wrench, source, age, counts)], source, age)
 
     def _counts(self):
         return [('Solved', str(self.solved)), ('Failed', str(self.failed))]
 
     def _solver_status(self, result: SolveResult, wrench: WrenchSample, source: str,
-                       age: Optional[float]) -> Status:
+                       age: Optional[float], counts) -> Status:
         s = self.settings
         values = [
             ('Converged', str(result.converged)), ('Status', result.status),
@@ -274,7 +287,7 @@ class MonitorCore:
             ('Moment Mx, measured (N m)', f'{wrench.loads[3]:.1f}'),
             ('Moment My, measured (N m)', f'{wrench.loads[4]:.1f}'),
             ('Drive torque Mz, not modelled (N m)', f'{wrench.torque_z:.1f}'),
-        ] + self._counts()
+        ] + counts
         if not result.converged:
             return Status(ERROR, f'{s.name}: solver', f'no convergence ({result.status}, '
                           f'{result.iterations} iterations)', s.hardware_id, values)

@@ -258,7 +258,9 @@ class BearingMonitorNode(Node):
         if result is not None:
             arrays, layout = roller_arrays(result)
             for name in PUBLISH_ORDER:
-                self.pub_arrays[name].publish(_array_msg(arrays[name], layout))
+                publisher = self.pub_arrays[name]
+                if publisher.get_subscription_count():      # nobody listening: skip it
+                    publisher.publish(_array_msg(arrays[name], layout))
             if self.pub_slices:
                 z, n_s = result.slice_inner.shape[1:]
                 slice_layout = [('row', 2, 2 * z * n_s), ('roller', z, z * n_s),

@@ -360,6 +360,22 @@ def test_console_script_runs_and_stops_cleanly_on_sigterm(tmp_path):
         ctx.try_shutdown()
 
 
+def test_arrays_nobody_subscribes_to_are_not_published(ros, monkeypatch):
+    executor, node, probe = ros(tilt_source='wrench')      # the probe takes no flange loads
+    listened = ('roller_loads/outer', 'roller_loads/inner', 'contact_pressure')
+    assert spin_until(executor, lambda: all(node.pub_arrays[t].get_subscription_count()
+                                            for t in listened), 5.0)
+    sent = []
+    for name, pub in node.pub_arrays.items():
+        monkeypatch.setattr(pub, 'publish', lambda msg, name=name: sent.append(name))
+    msg = WrenchStamped()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(T0_NS, 10**9)
+    msg.wrench.force.x, msg.wrench.force.z = 1090e3, 400e3
+    node._enqueue_wrench(msg)
+    node._solve_ready()
+    assert node.core.solved == 1 and sorted(sent) == sorted(listened)
+
+
 def test_load_zone_markers_are_skipped_without_a_subscriber(ros):
     executor, node, probe = ros(tilt_source='wrench', marker_rate=100.0)
     probe.send_wrench(T0_NS)
