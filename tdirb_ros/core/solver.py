@@ -17,6 +17,8 @@ Quasi-static sliced load distribution of a two-row tapered roller bearing (spec 
 
 :meth:`BearingModel.solve` tries, in order, until one converges (spec 7.1 allows either):
 
+0. cold starts only: the nested Newton (2.) to a ring residual of COLD_HANDOFF, then the
+   fast Newton (1.) from there;
 1. a fast simultaneous Newton on the ring and all rollers (warm starts only): one evaluation
    per iteration, the joint step by block elimination of the condensed tangent (S-14); then
    the same in two half steps from the previous case to this one;
@@ -97,6 +99,12 @@ LOCK_BELOW = 1e-3
 # before the nested Newton (fewest evaluations on the replay and stream sweeps; (2, 4) cost
 # more on the case (b) sweep and gained nothing).
 CONTINUATION_STEPS = (2,)
+# A cold solve runs the nested Newton only to this scaled ring residual (without tightening
+# the rollers at the end), then hands over to the fast path. Tried 1e-4..100: 1e-2 and 0.1
+# were best (case (a) sweep 41 -> 22 evaluation calls per solve, case (b) 112 -> 64, 30
+# random load cases mean 2968 -> 113 and max 80 513 -> 352: the nested Newton's own endgame
+# was where edge rollers crawled).
+COLD_HANDOFF = 1e-2
 # Ring residual (scaled) below which rollers frozen at the slicing limit stay frozen.
 PERSISTENT_FREEZE_BELOW = 1e-4
 # Armijo halvings of a roller step before the roller is frozen at the slicing limit (spec 7.3).
@@ -329,8 +337,9 @@ class BearingModel:
         # Strategies in order, each bounded by opts (iterations, time); the first that
         # converges wins. Warm: (1) the fast simultaneous Newton, (2) the same in two half
         # steps from the previous case, (3) the nested Newton from cold, then from the warm
-        # state. Cold: the nested Newton, freezing unresolvable rollers for the rest of the
-        # solve once near convergence, then without that (one random case needs it).
+        # state. Cold: the nested Newton to COLD_HANDOFF, then the fast Newton; if that
+        # fails, the nested Newton to the end, freezing unresolvable rollers for the rest of
+        # the solve once near convergence, then without that (one random case needs it).
         spent = np.zeros(2, dtype=int)         # outer and roller iterations of every strategy
         # The fast path starts from the previous state itself (old prescribed values) and
         # moves the prescribed DOFs within its Newton steps, rollers following.
@@ -356,6 +365,17 @@ class BearingModel:
                 # 16 s from warm, 47 ms from cold); the warm nested runs come after.
                 cold_delta, cold_w, _ = self._initial_state(loads, free, prescribed, None)
                 plans.insert(0, (cold_delta, cold_w, PERSISTENT_FREEZE_BELOW))
+        if not warm and COLD_HANDOFF:
+            rough = self._newton(loads, free, delta, w, SolverOptions(    # stage 0
+                max_iterations=opts.max_iterations, tolerance=COLD_HANDOFF,
+                stall_tolerance=COLD_HANDOFF, max_roller_iterations=opts.max_roller_iterations,
+                max_time_s=opts.max_time_s), t0, PERSISTENT_FREEZE_BELOW, rough=True)
+            spent += rough[3:5]
+            if rough[2].startswith('converged'):
+                out = self._newton_fast(loads, free, rough[0], rough[1], FAST_ITERATIONS_WARM,
+                                        delta, opts.stall_tolerance, rough[6])
+                spent += out[3:5]
+                converged = out[2].startswith('converged')
         for plan_delta, plan_w, persist in plans:
             if converged or (out is not None and out[2] == 'time_limit'):
                 break
@@ -800,12 +820,14 @@ class BearingModel:
             delta, w, ev, r_g, err = delta_try, w_try, ev_try, r_try, err_try
         return delta, w, 'fast_failed', it, it, err, ev
 
-    def _newton(self, loads, free, delta, w, opts: SolverOptions, t0, persist_freeze=0.0):
+    def _newton(self, loads, free, delta, w, opts: SolverOptions, t0, persist_freeze=0.0,
+                rough=False):
         """
         Outer Newton on the free ring DOFs with the condensed tangent (spec 7.4).
 
         Rollers frozen at the slicing limit stay frozen once the ring residual is below
-        ``persist_freeze`` (0 = never).
+        ``persist_freeze`` (0 = never). ``rough``: stop at the ring tolerance without the
+        final tightening of the rollers (a start for the fast path, not a result).
         """
         g = self.geometry
         f_ref, scale, tol_r, load_floor = self._scales(loads)
@@ -839,7 +861,7 @@ class BearingModel:
         iteration = 0
         while True:
             if err < opts.tolerance:
-                if tight:
+                if tight or rough:
                     status = 'converged'
                     break
                 if iteration >= opts.max_iterations:
