@@ -17,11 +17,11 @@ Quasi-static sliced load distribution of a two-row tapered roller bearing (spec 
 
 :meth:`BearingModel.solve` tries, in order, until one converges (spec 7.1 allows either):
 
-0. cold starts only: the nested Newton (2.) to a ring residual of COLD_HANDOFF, then the
-   fast Newton (1.) from there;
-1. a fast simultaneous Newton on the ring and all rollers (warm starts only): one evaluation
+1. warm starts only: a fast simultaneous Newton on the ring and all rollers, one evaluation
    per iteration, the joint step by block elimination of the condensed tangent (S-14); then
    the same in two half steps from the previous case to this one;
+1b. from cold (a cold start, or after 1. failed): the nested Newton (2.) only to a ring
+   residual of COLD_HANDOFF, then the fast Newton from there;
 2. the nested Newton: for a ring displacement delta every roller's 3x3 equilibrium (S-12) is
    solved by a damped Newton vectorised over all 2 Z rollers, and the ring's free DOFs move by
    Newton on the condensed tangent with a trust region and line search; the ring step carries
@@ -336,10 +336,11 @@ class BearingModel:
         delta, w, previous = self._initial_state(loads, free, prescribed, start)
         # Strategies in order, each bounded by opts (iterations, time); the first that
         # converges wins. Warm: (1) the fast simultaneous Newton, (2) the same in two half
-        # steps from the previous case, (3) the nested Newton from cold, then from the warm
-        # state. Cold: the nested Newton to COLD_HANDOFF, then the fast Newton; if that
-        # fails, the nested Newton to the end, freezing unresolvable rollers for the rest of
-        # the solve once near convergence, then without that (one random case needs it).
+        # steps from the previous case. Then, and for a cold start: (3) from cold, the nested
+        # Newton to COLD_HANDOFF and the fast Newton from there; (4) the nested Newton to the
+        # end from cold (and, warm, from the warm state), freezing unresolvable rollers for
+        # the rest of the solve once near convergence, then without that (one random case
+        # needs it).
         spent = np.zeros(2, dtype=int)         # outer and roller iterations of every strategy
         # The fast path starts from the previous state itself (old prescribed values) and
         # moves the prescribed DOFs within its Newton steps, rollers following.
@@ -365,17 +366,10 @@ class BearingModel:
                 # 16 s from warm, 47 ms from cold); the warm nested runs come after.
                 cold_delta, cold_w, _ = self._initial_state(loads, free, prescribed, None)
                 plans.insert(0, (cold_delta, cold_w, PERSISTENT_FREEZE_BELOW))
-        if not warm and COLD_HANDOFF:
-            rough = self._newton(loads, free, delta, w, SolverOptions(    # stage 0
-                max_iterations=opts.max_iterations, tolerance=COLD_HANDOFF,
-                stall_tolerance=COLD_HANDOFF, max_roller_iterations=opts.max_roller_iterations,
-                max_time_s=opts.max_time_s), t0, PERSISTENT_FREEZE_BELOW, rough=True)
-            spent += rough[3:5]
-            if rough[2].startswith('converged'):
-                out = self._newton_fast(loads, free, rough[0], rough[1], FAST_ITERATIONS_WARM,
-                                        delta, opts.stall_tolerance, rough[6])
-                spent += out[3:5]
-                converged = out[2].startswith('converged')
+        if not converged and COLD_HANDOFF and (out is None or out[2] != 'time_limit'):
+            out, used = self._cold_handoff(loads, free, *plans[0][:2], opts, t0)
+            spent += used
+            converged = out[2].startswith('converged')
         for plan_delta, plan_w, persist in plans:
             if converged or (out is not None and out[2] == 'time_limit'):
                 break
@@ -388,6 +382,24 @@ class BearingModel:
                             residual, time.perf_counter() - t0, cache)
 
     # ------------------------------------------------------------------ internals (N mm)
+    def _cold_handoff(self, loads, free, delta, w, opts, t0):
+        """
+        Nested Newton from a cold start to COLD_HANDOFF, then the fast path from there.
+
+        Returns (the fast-path tuple, or the nested one if that did not get there; the outer
+        and roller iterations spent).
+        """
+        rough = self._newton(loads, free, delta, w, SolverOptions(
+            max_iterations=opts.max_iterations, tolerance=COLD_HANDOFF,
+            stall_tolerance=COLD_HANDOFF, max_roller_iterations=opts.max_roller_iterations,
+            max_time_s=opts.max_time_s), t0, PERSISTENT_FREEZE_BELOW, rough=True)
+        spent = np.array(rough[3:5])
+        if not rough[2].startswith('converged'):
+            return rough, spent
+        out = self._newton_fast(loads, free, rough[0], rough[1], FAST_ITERATIONS_WARM, delta,
+                                opts.stall_tolerance, rough[6])
+        return out, spent + out[3:5]
+
     def _u(self, delta):
         """Inner-ring motion at every roller centre, u = T delta (S-10), (n, 3)."""
         return (self._t_flat @ delta).reshape(-1, 3)
