@@ -287,13 +287,18 @@ def test_burst_every_message_is_accounted_for(ros):
                       node.core.solved + node.core.failed, 5.0)
 
 
-def test_backlog_solves_the_newest_and_counts_the_rest_as_dropped(ros):
-    executor, node, probe = ros(tilt_source='wrench', max_backlog=1)
-    for k in range(200):             # 200 wrenches arrive before the node can solve one
+def _queue_wrenches(node, fz_values):
+    """Hand wrenches 1 ms apart to the node as the drain of a backlog does (no solve yet)."""
+    for k, fz in enumerate(fz_values):
         msg = WrenchStamped()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(T0_NS + k * 10**6, 10**9)
-        msg.wrench.force.x, msg.wrench.force.z = 1090e3, 400e3 + 100.0 * k
-        node._enqueue_wrench(msg)       # what the drain of a backlog does
+        msg.wrench.force.x, msg.wrench.force.z = 1090e3, fz
+        node._enqueue_wrench(msg)
+
+
+def test_backlog_solves_the_newest_and_counts_the_rest_as_dropped(ros):
+    executor, node, probe = ros(tilt_source='wrench', max_backlog=1)
+    _queue_wrenches(node, 400e3 + 100.0 * np.arange(200))    # before it can solve one
     assert len(node.pairer.pending) == 64        # bounded queue: 136 dropped on arrival
     node._solve_ready()                          # one solve: the newest of the decided
     assert (node.core.solved, node.dropped, node.received) == (1, 199, 200)
@@ -303,11 +308,7 @@ def test_backlog_solves_the_newest_and_counts_the_rest_as_dropped(ros):
 
 def test_a_short_backlog_is_solved_in_order(ros):
     executor, node, probe = ros(tilt_source='wrench', max_backlog=5)
-    for k in range(8):               # 8 wrenches arrive before the node can solve one
-        msg = WrenchStamped()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(T0_NS + k * 10**6, 10**9)
-        msg.wrench.force.x, msg.wrench.force.z = 1090e3, 400e3 + 10e3 * k
-        node._enqueue_wrench(msg)
+    _queue_wrenches(node, 400e3 + 10e3 * np.arange(8))       # before it can solve one
     node._solve_ready()              # the newest 5 in stamp order, the oldest 3 dropped
     assert (node.core.solved, node.dropped, node.received) == (5, 3, 8)
     assert spin_until(executor, lambda: len(probe.outer) == 5)
@@ -368,10 +369,7 @@ def test_arrays_nobody_subscribes_to_are_not_published(ros, monkeypatch):
     sent = []
     for name, pub in node.pub_arrays.items():
         monkeypatch.setattr(pub, 'publish', lambda msg, name=name: sent.append(name))
-    msg = WrenchStamped()
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(T0_NS, 10**9)
-    msg.wrench.force.x, msg.wrench.force.z = 1090e3, 400e3
-    node._enqueue_wrench(msg)
+    _queue_wrenches(node, [400e3])
     node._solve_ready()
     assert node.core.solved == 1 and sorted(sent) == sorted(listened)
 
