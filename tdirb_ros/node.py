@@ -242,16 +242,30 @@ class BearingMonitorNode(Node):
             keep = self.get_parameter('max_backlog').value
             self.dropped += max(0, len(decided) - keep)
             for wrench, misalignment in decided[-keep:]:
-                self._publish(self.core.process(wrench, misalignment))
+                self._solve_one(wrench, misalignment)
         except Exception as err:        # a callback must never kill the node
-            self.core.failed += 1
-            self.get_logger().error(f'unexpected error while solving: {err!r}',
+            self.get_logger().error(f'unexpected error while pairing: {err!r}',
                                     throttle_duration_sec=5.0)
         finally:
             if not self.pairer.pending:
                 self.pairing_timer.cancel()
             elif self.pairing_timer.is_canceled():
                 self.pairing_timer.reset()
+
+    def _solve_one(self, wrench, misalignment) -> None:
+        """Solve and publish one wrench; an exception costs this wrench only (counted failed)."""
+        try:
+            outcome = self.core.process(wrench, misalignment)
+        except Exception as err:        # a callback must never kill the node
+            self.core.failed += 1
+            self.get_logger().error(f'unexpected error while solving: {err!r}',
+                                    throttle_duration_sec=5.0)
+            return
+        try:
+            self._publish(outcome)
+        except Exception as err:        # solved and counted; its outputs are lost
+            self.get_logger().error(f'unexpected error while publishing: {err!r}',
+                                    throttle_duration_sec=5.0)
 
     def _publish(self, outcome: Outcome) -> None:
         result = outcome.result

@@ -317,6 +317,22 @@ def test_a_short_backlog_is_solved_in_order(ros):
     assert totals == sorted(totals) and totals[0] < totals[-1]
 
 
+def test_an_exception_in_one_solve_of_a_backlog_costs_that_wrench_only(ros, monkeypatch):
+    executor, node, probe = ros(tilt_source='wrench', max_backlog=5)
+    real = node.core.process
+    calls = []
+
+    def second_fails(*args):
+        calls.append(1)
+        if len(calls) == 2:
+            raise RuntimeError('simulated')
+        return real(*args)
+    monkeypatch.setattr(node.core, 'process', second_fails)
+    _queue_wrenches(node, 400e3 + 10e3 * np.arange(5))
+    node._solve_ready()
+    assert (node.core.solved, node.core.failed, node.dropped, node.received) == (4, 1, 0, 5)
+
+
 def test_an_exception_in_a_callback_does_not_kill_the_node(ros, monkeypatch):
     executor, node, probe = ros(tilt_source='wrench')
 

@@ -20,9 +20,9 @@ Quasi-static sliced load distribution of a two-row tapered roller bearing (spec 
 1. warm starts only: a fast simultaneous Newton on the ring and all rollers, one evaluation
    per iteration, the joint step by block elimination of the condensed tangent (S-14); then
    the same in two half steps from the previous case to this one;
-1b. from cold (a cold start, or after 1. failed): the nested Newton (2.) only to a ring
+2. from cold (a cold start, or after 1. failed): the nested Newton (3.) only to a ring
    residual of COLD_HANDOFF, then the fast Newton from there;
-2. the nested Newton: for a ring displacement delta every roller's 3x3 equilibrium (S-12) is
+3. the nested Newton: for a ring displacement delta every roller's 3x3 equilibrium (S-12) is
    solved by a damped Newton vectorised over all 2 Z rollers, and the ring's free DOFs move by
    Newton on the condensed tangent with a trust region and line search; the ring step carries
    the roller predictor dw = -A^-1 (R_w + P T d_delta). After a failed warm fast path it runs
@@ -335,12 +335,12 @@ class BearingModel:
             * DISPLACEMENT_TO_INTERNAL
         delta, w, previous = self._initial_state(loads, free, prescribed, start)
         # Strategies in order, each bounded by opts (iterations, time); the first that
-        # converges wins. Warm: (1) the fast simultaneous Newton, (2) the same in two half
-        # steps from the previous case. Then, and for a cold start: (3) from cold, the nested
-        # Newton to COLD_HANDOFF and the fast Newton from there; (4) the nested Newton to the
-        # end from cold (and, warm, from the warm state), freezing unresolvable rollers for
-        # the rest of the solve once near convergence, then without that (one random case
-        # needs it).
+        # converges wins (numbers as in the module docstring). Warm: (1) the fast simultaneous
+        # Newton, then the same in two half steps from the previous case. Then, and for a cold
+        # start: (2) from cold, the nested Newton to COLD_HANDOFF and the fast Newton from
+        # there; (3) the nested Newton to the end from cold (and, warm, from the warm state),
+        # freezing unresolvable rollers for the rest of the solve once near convergence, then
+        # without that (one random case needs it).
         spent = np.zeros(2, dtype=int)         # outer and roller iterations of every strategy
         # The fast path starts from the previous state itself (old prescribed values) and
         # moves the prescribed DOFs within its Newton steps, rollers following.
