@@ -251,7 +251,7 @@ def build_result(model: 'BearingModel', case: 'LoadCase', delta, w, ev, status, 
             row=i + 1, max_load=float(raceway[i, j]), max_load_azimuth=float(azimuth[j]),
             max_load_roller=j, max_flange_load=float(flange[i].max()),
             max_pressure=float(max_p[i].max()), loaded_rollers=int(z - non_contact.size),
-            non_contact_rollers=[int(k) for k in non_contact],
+            non_contact_rollers=non_contact.tolist(),
             non_contact_arc=float(non_contact.size * 2.0 * math.pi / z)))
     return SolveResult(
         converged=status.startswith('converged'), status=status, iterations=iterations,

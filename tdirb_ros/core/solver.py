@@ -651,7 +651,8 @@ class BearingModel:
     def _scales(self, loads):
         """Return F_ref, the ring residual scale, the roller tolerance and load floor (7.3-4)."""
         g = self.geometry
-        f_ref = max(np.linalg.norm(loads[:3]), np.linalg.norm(loads[3:]) / g.r_c, 1000.0)
+        fx, fy, fz, mx, my = loads.tolist()
+        f_ref = max(math.sqrt(fx * fx + fy * fy + fz * fz), math.hypot(mx, my) / g.r_c, 1000.0)
         scale = np.array([f_ref] * 3 + [f_ref * g.r_c] * 2)
         tol_r = max(1e-8 * f_ref, 1e-5)
         # Rollers below 10 tol_r = 1e-7 F_ref are accepted as they are (spec 7.3). A larger
