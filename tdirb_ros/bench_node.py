@@ -45,6 +45,7 @@ def run_rate(rate_hz: float, seconds: float = RUN_SECONDS) -> dict:
     from diagnostic_msgs.msg import DiagnosticArray
     from std_msgs.msg import Float64MultiArray
     from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                      history=HistoryPolicy.KEEP_LAST)
@@ -52,6 +53,11 @@ def run_rate(rate_hz: float, seconds: float = RUN_SECONDS) -> dict:
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rclpy.init()
     bench = rclpy.create_node('tdirb_bench')
+    # One executor for the whole run: rclpy.spin_once(node) adds and removes the node on every
+    # call, which rebuilds the wait set each time (measured: arrivals here 0.2 ms later at the
+    # median, 0.6 ms at p99, at 50 Hz).
+    executor = SingleThreadedExecutor()
+    executor.add_node(bench)
     pub_w = bench.create_publisher(WrenchStamped, '/shaft/wrench', qos)
     pub_m = bench.create_publisher(Vector3Stamped, '/shaft/misalignment', qos)
     sent, got, got_outer, last, solve_ms, heard = {}, {}, {}, {}, [], []
@@ -89,7 +95,7 @@ def run_rate(rate_hz: float, seconds: float = RUN_SECONDS) -> dict:
         while time.monotonic() < deadline and (
                 pub_w.get_subscription_count() == 0 or pub_m.get_subscription_count() == 0
                 or not heard or bench.count_publishers('/roller_loads/outer') == 0):
-            rclpy.spin_once(bench, timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.05)
         period = 1.0 / rate_hz
         start = time.monotonic()
         k = 0
@@ -115,11 +121,12 @@ def run_rate(rate_hz: float, seconds: float = RUN_SECONDS) -> dict:
                 k += 1
             # Sleep in the wait set until the next message is due (it wakes on arriving data
             # too): a busy loop here would take the CPU the node under test needs.
-            rclpy.spin_once(bench, timeout_sec=max(0.0, start + k * period - time.monotonic()))
+            executor.spin_once(timeout_sec=max(0.0, start + k * period - time.monotonic()))
         end = time.monotonic() + 2.0
         while time.monotonic() < end:
-            rclpy.spin_once(bench, timeout_sec=0.01)
+            executor.spin_once(timeout_sec=0.01)
     finally:
+        executor.shutdown()
         bench.destroy_node()
         rclpy.try_shutdown()
         node.send_signal(signal.SIGINT)
