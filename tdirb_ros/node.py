@@ -211,7 +211,8 @@ class BearingMonitorNode(Node):
 
     def _on_misalignment(self, msg: Vector3Stamped) -> None:
         self._add_misalignment(msg)
-        self._solve_ready()
+        if self.pairer.pending:             # a wrench may have waited for this sample
+            self._solve_ready()
 
     def _enqueue_wrench(self, msg: WrenchStamped) -> None:
         self.received += 1

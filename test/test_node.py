@@ -168,6 +168,21 @@ def test_outputs_equal_the_core_solve(ros, paper_model):
     assert all(s.level == b'\x00' for s in diag.status)
 
 
+def test_a_wrench_waits_for_a_trailing_misalignment(ros):
+    executor, node, probe = ros(max_pairing_wait=5.0)   # (wall clock: no race with the test)
+    probe.send_tilt(T0_NS, 0.0, 1e-3)            # the tilt sensor is known to exist
+    assert spin_until(executor, lambda: node.pairer.samples, 5.0)
+    probe.send_wrench(T0_NS + 50_000_000)
+    assert spin_until(executor, lambda: node.pairer.pending, 5.0)
+    assert not probe.outer                        # no sample near its stamp yet: it waits
+    probe.send_tilt(T0_NS + 50_000_000, 0.0, 2e-3)
+    assert spin_until(executor, lambda: ours(probe, 'bearing_monitor'))
+    solver = values(ours(probe, 'bearing_monitor')[0].status[2])
+    assert solver['Tilt source'] == 'misalignment'
+    assert float(solver['Tilt y (rad)']) == pytest.approx(2e-3)
+    assert float(solver['Misalignment age (s)']) == pytest.approx(0.0)
+
+
 def test_tilt_source_wrench_applies_the_moments(ros, paper_model):
     executor, node, probe = ros(tilt_source='wrench', **COMPARE)
     probe.send_tilt(T0_NS, 0.0, 2e-3)
