@@ -102,7 +102,7 @@ class StealMeter:
     """
     Share of CPU time the hypervisor took from this VM ("steal" in /proc/stat) since start.
 
-    The same code has run up to 2x slower on this VM from one hour to the next; steal is one
+    The same code has run up to 2.5x slower on this VM from one hour to the next; steal is one
     cause a reader can check (it was 0 % in runs that were slow too), so every section of the
     report says how much was stolen while it ran, beside the reference evaluation cost.
     """
