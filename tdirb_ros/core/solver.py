@@ -178,8 +178,13 @@ class SolverOptions:
 class _Eval:
     """Roller contact state for a set of rollers: residuals, loads and tangents (S-11..S-14)."""
 
-    __slots__ = ('r', 'residuals', 'a', 'p', 'ring', 'q_i', 'q_o', 'q_f', 'slices')
-    _per_roller = ('r', 'residuals', 'a', 'p', 'ring', 'q_i', 'q_o', 'q_f', 'slices')
+    __slots__ = ('residuals', 'a', 'p', 'ring', 'q_i', 'q_o', 'q_f', 'slices')
+    _per_roller = __slots__
+
+    @property
+    def r(self):
+        """Roller residual R_w (n, 3), S-12 (``residuals[:, 1]`` is it without k_reg w)."""
+        return self.residuals[:, 0]
 
     def take(self, idx, other: '_Eval') -> None:
         """Copy the per-roller arrays of ``other`` into rows ``idx`` of this state."""
@@ -347,6 +352,7 @@ class BearingModel:
         warm = previous is not None
         out = None
         plans = [(delta, w, PERSISTENT_FREEZE_BELOW), (delta, w, 0.0)]
+        cold = None if warm else (delta, w)
         converged = False
         if warm:
             # The state's own final evaluation (same model, same point) saves the first one.
@@ -364,10 +370,10 @@ class BearingModel:
                 # After a failed fast path the nested Newton runs from cold first: a warm state
                 # that defeated the fast path tends to mislead it too (3 -> 4 mrad in case (b):
                 # 16 s from warm, 47 ms from cold); the warm nested runs come after.
-                cold_delta, cold_w, _ = self._initial_state(loads, free, prescribed, None)
-                plans.insert(0, (cold_delta, cold_w, PERSISTENT_FREEZE_BELOW))
+                cold = self._initial_state(loads, free, prescribed, None)[:2]
+                plans.insert(0, (*cold, PERSISTENT_FREEZE_BELOW))
         if not converged and COLD_HANDOFF and (out is None or out[2] != 'time_limit'):
-            out, used = self._cold_handoff(loads, free, *plans[0][:2], opts, t0)
+            out, used = self._cold_handoff(loads, free, *cold, opts, t0)
             spent += used
             converged = out[2].startswith('converged')
         for plan_delta, plan_w, persist in plans:
@@ -478,7 +484,6 @@ class BearingModel:
         ev = _Eval()
         ev.ring = out[:, 0:3]
         ev.residuals = out[:, 3:9].reshape(n, 2, 3)            # S-12, with and without k_reg w
-        ev.r = ev.residuals[:, 0]
         ev.q_i, ev.q_o, ev.q_f = moments[:, 0], moments[:, 3], q_f
         if not jacobian:
             ev.a = ev.p = None
@@ -648,8 +653,13 @@ class BearingModel:
         scaled[locked, 2] = 0.0
         return scaled.sum(axis=1)
 
-    def _scales(self, loads):
-        """Return F_ref, the ring residual scale, the roller tolerance and load floor (7.3-4)."""
+    def _scales(self, loads, free):
+        """
+        Return F_ref, the ring scale and its inverse, the roller tolerance and load floor.
+
+        The inverse scale is 0 on the prescribed DOFs: the scaled ring error (spec 7.4) is
+        max |R_g * inverse|. Tolerance and floor follow spec 7.3.
+        """
         g = self.geometry
         fx, fy, fz, mx, my = loads.tolist()
         f_ref = max(math.sqrt(fx * fx + fy * fy + fz * fz), math.hypot(mx, my) / g.r_c, 1000.0)
@@ -657,7 +667,7 @@ class BearingModel:
         tol_r = max(1e-8 * f_ref, 1e-5)
         # Rollers below 10 tol_r = 1e-7 F_ref are accepted as they are (spec 7.3). A larger
         # floor (tried: 1e-6 F_ref) makes the ring residual noisy above the 1e-7 tolerance.
-        return f_ref, scale, tol_r, 10.0 * tol_r
+        return f_ref, scale, np.where(free, 1.0 / scale, 0.0), tol_r, 10.0 * tol_r
 
     def _step(self, ev, r_g, free, scale, limits, fixed=None, accepted=None, locked=None):
         """
@@ -738,10 +748,9 @@ class BearingModel:
         The cheap path for warm starts (a new message close to the last one): no line search,
         no roller sub-iterations. Returns the same tuple as :meth:`_newton`; the status is
         ``'fast_failed'`` when it did not meet the same convergence test within
-        ``max_iterations`` (the caller then runs the robust nested Newton from the start).
+        ``max_iterations`` (the caller then starts again from cold, see :meth:`solve`).
         """
-        f_ref, scale, tol_r, floor = self._scales(loads)
-        inv_scale = np.where(free, 1.0 / scale, 0.0)      # scaled residual of the free DOFs
+        f_ref, scale, inv_scale, tol_r, floor = self._scales(loads, free)
         small_load = SMALL_ROLLER_LOAD * f_ref
         budget = SMALL_ROLLER_RESIDUAL * f_ref
         w = w.copy()
@@ -843,9 +852,8 @@ class BearingModel:
         final tightening of the rollers (a start for the fast path, not a result).
         """
         g = self.geometry
-        f_ref, scale, tol_r, load_floor = self._scales(loads)
+        f_ref, scale, inv_scale, tol_r, load_floor = self._scales(loads, free)
         limits = np.array([0.05, 0.05, 0.05, 5e-4, 5e-4])      # mm, mm, mm, rad, rad
-        n_free = int(free.sum())
         roller_its = 0
 
         held = (np.zeros(w.shape[0], dtype=bool),) * 2          # (frozen, tilt locked)
@@ -864,7 +872,7 @@ class BearingModel:
                 SMALL_ROLLER_LOAD * f_ref)
             roller_its += its_
             r_g = loads + self._ring_force(ev_)
-            err_ = float(np.max(np.abs(r_g[free]) / scale[free])) if n_free else 0.0
+            err_ = _max_abs(r_g * inv_scale)
             return w_, ev_, r_g, err_, ok_ and tol <= tol_r, (frozen_, locked_)
 
         w, ev, r_g, err, tight, held = ring_state(delta, w, 1.0)
