@@ -35,7 +35,7 @@ from .bag_replay import OFFLINE_MAX_SOLVE_TIME, replay, ReplayError, terminal_pr
 from .bagtools import make_bundled_bags
 from .core import (BearingModel, ConfigError, InputError, load_config, LoadCase,
                    parse_overrides, SolveResult, SolverOptions)
-from .core.solver import FAST_ITERATIONS_WARM
+from .core.newton import FAST_ITERATIONS
 from .monitor import MonitorSettings
 
 EXIT_OK, EXIT_NOT_CONVERGED, EXIT_BAD_INPUT = 0, 1, 2
@@ -75,7 +75,7 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
     p.add_argument('--max-iterations', type=int, default=SolverOptions().max_iterations,
                    metavar='N', help='outer Newton iterations per solver attempt (default '
                                      '%(default)s; a warm-started batch case first tries a '
-                                     f'fast path of at most {FAST_ITERATIONS_WARM}); a case '
+                                     f'fast path of at most {FAST_ITERATIONS}); a case '
                                      'that no attempt finishes is reported as not converged')
 
 

@@ -28,7 +28,8 @@ from dataclasses import dataclass
 import math
 from typing import Optional, Tuple
 
-from .core.solver import MAX_ABS_DISPLACEMENT, MAX_ABS_LOAD
+from .core.checks import number_problem
+from .core.loadcase import MAX_ABS_DISPLACEMENT, MAX_ABS_LOAD
 
 # The core's LoadCase bounds, checked here already so that the error names the message field.
 MAX_ABS_TILT = MAX_ABS_DISPLACEMENT[3]        # rad
@@ -64,11 +65,7 @@ def stamp_to_ns(stamp) -> int:
 
 
 def _check(name: str, value: float, limit: float, unit: str) -> Optional[str]:
-    if not math.isfinite(value):
-        return f'{name} is not finite ({value!r})'
-    if abs(value) > limit:
-        return f'{name} = {value:g} {unit} is beyond {limit:g} {unit} (a unit mistake?)'
-    return None
+    return number_problem(name, value, unit, magnitude=limit)
 
 
 def wrench_sample(msg) -> WrenchSample:

@@ -35,7 +35,7 @@ import numpy as np  # noqa: E402
 
 from .atomic import atomic_path  # noqa: E402
 from .core import SolveResult  # noqa: E402
-from .core.results import NON_CONTACT_FRACTION  # noqa: E402
+from .core.results import non_contact  # noqa: E402
 
 FIGSIZE = (10.0, 6.0)       # inches
 DPI = 100                   # -> 1000 x 600 px
@@ -148,7 +148,7 @@ def bag_series(output_bag: Path, namespace: str = ''):
     for x in times:
         inner = rows[x]['inner']
         z = inner.shape[1]
-        arcs.append((inner < NON_CONTACT_FRACTION * inner.max()).sum(axis=1) * 360.0 / z)
+        arcs.append(non_contact(inner).sum(axis=1) * 360.0 / z)
     p_max = np.array([rows[x]['pressure'].max(axis=1) for x in times])
     return t, max_load.reshape(-1, 2), np.array(arcs).reshape(-1, 2), p_max.reshape(-1, 2)
 

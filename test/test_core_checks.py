@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 
 from tdirb_ros.core import BearingConfig, BearingModel, LoadCase
-from tdirb_ros.core.results import hertz_pressure
+from tdirb_ros.core.contact import hertz_pressure
 
 # A rib this stiff deflects < 1e-8 mm under the loads below: "rigid" to 1e-7 of the ring motion.
 RIGID_RIB = {'flange_contact_constant': 1e20}        # N/m^1.5

@@ -20,11 +20,12 @@ standard library, so it runs on any Python.
 """
 
 from .config import BearingConfig, ConfigError, load_config, parse_overrides
-from .results import RowSummary, SolveResult, SolveState
-from .solver import BearingModel, DOF_NAMES, InputError, LoadCase, SolverOptions
+from .loadcase import DOF_NAMES, InputError, LoadCase, SolverOptions
+from .results import RowSummary, SolveResult, SolveState, SolveStatus
+from .solver import BearingModel
 
 __all__ = [
     'BearingConfig', 'BearingModel', 'ConfigError', 'DOF_NAMES', 'InputError', 'LoadCase',
-    'RowSummary', 'SolveResult', 'SolveState', 'SolverOptions', 'load_config',
+    'RowSummary', 'SolveResult', 'SolveState', 'SolveStatus', 'SolverOptions', 'load_config',
     'parse_overrides',
 ]

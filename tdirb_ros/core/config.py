@@ -58,6 +58,8 @@ from typing import Any, Dict, Mapping, Optional, Sequence
 
 import yaml
 
+from .checks import number_problem
+
 ARRANGEMENTS = ('X', 'O')
 # The shipped preset: the paper's Table 1 bearing with the spec section 10 defaults.
 PRESET_PATH = Path(__file__).resolve().parent.parent / 'data' / 'paper_tdirb.yaml'
@@ -205,16 +207,11 @@ def _check_field(f: dataclasses.Field, value: Any) -> None:
         return
     if value is None and meta.get('optional'):
         return
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f'{name} must be a number [{meta["unit"]}], not {value!r}')
-    if meta.get('integer') and int(value) != value:
-        raise ConfigError(f'{name} must be an integer, not {value!r}')
-    lo, hi = meta['range']
-    low_ok = value > lo if meta.get('lo_open') else value >= lo
-    if not (math.isfinite(value) and low_ok and value <= hi):
-        bracket = '(' if meta.get('lo_open') else '['
-        raise ConfigError(f'{name} = {value!r} is out of range {bracket}{lo:g}, {hi:g}] '
-                          f'[{meta["unit"]}]')
+    problem = number_problem(name, value, meta['unit'], *meta['range'],
+                             lo_open=meta.get('lo_open', False),
+                             integer=meta.get('integer', False))
+    if problem:
+        raise ConfigError(problem)
 
 
 def _check_geometry(c: BearingConfig) -> None:

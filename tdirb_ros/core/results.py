@@ -22,6 +22,7 @@ row 0 is the paper's row M = 1; roller j sits at azimuth psi_0 + 2 pi j / Z from
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import enum
 import math
 from typing import Any, Dict, List, NamedTuple, Optional, TYPE_CHECKING
 
@@ -31,11 +32,64 @@ from numpy.typing import NDArray
 from .units import DISPLACEMENT_TO_SI, LOAD_TO_SI, MM_TO_M
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .solver import BearingModel, LoadCase
+    from .contact import ContactModel
+    from .loadcase import LoadCase
+    from .newton import Attempt
 
 # A roller is "not in contact" when its inner raceway load is below this fraction of the
-# bearing's largest inner raceway load (spec 8).
+# bearing's largest inner raceway load (docs/model.md, "Outputs").
 NON_CONTACT_FRACTION = 1e-3
+
+
+def non_contact(inner: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """
+    Mask of the rollers not in contact, for inner raceway loads Q_i of any shape.
+
+    Q_i below NON_CONTACT_FRACTION of the largest Q_i of the array; every roller when none
+    is loaded.
+    """
+    peak = inner.max()
+    if peak > 0.0:
+        return inner < NON_CONTACT_FRACTION * peak
+    return np.ones(inner.shape, dtype=bool)
+
+
+class SolveStatus(enum.StrEnum):
+    """
+    How a solve ended; the value is the status word of the JSON and the diagnostics.
+
+    ``converged`` tells whether the state is an equilibrium; ``message`` says it in words.
+    """
+
+    CONVERGED = 'converged'
+    CONVERGED_STALLED = 'converged_stalled'
+    MAX_ITERATIONS = 'max_iterations'
+    ROLLERS_NOT_CONVERGED = 'rollers_not_converged'
+    TIME_LIMIT = 'time_limit'
+    FAST_FAILED = 'fast_failed'
+
+    @property
+    def converged(self) -> bool:
+        """Whether a state with this status is an equilibrium."""
+        return self in (SolveStatus.CONVERGED, SolveStatus.CONVERGED_STALLED)
+
+    @property
+    def message(self) -> str:
+        """One line for a person."""
+        return _STATUS_MESSAGES[self]
+
+
+_STATUS_MESSAGES = {
+    SolveStatus.CONVERGED: 'converged: ring residual below the tolerance, every roller '
+                           'balanced',
+    SolveStatus.CONVERGED_STALLED: 'converged: the ring residual stalled below the stall '
+                                   'tolerance',
+    SolveStatus.MAX_ITERATIONS: 'not converged: the iteration limit was reached',
+    SolveStatus.ROLLERS_NOT_CONVERGED: 'not converged: the ring balanced, but some rollers '
+                                       'did not within the iteration limit',
+    SolveStatus.TIME_LIMIT: 'not converged: the time limit was reached',
+    SolveStatus.FAST_FAILED: 'not converged: the fast path gave up and nothing ran after it',
+}
 
 
 class WarmCache(NamedTuple):
@@ -92,8 +146,10 @@ class SolveResult:
     Attributes
     ----------
     converged, status, iterations, roller_iterations, residual, solve_time :
-        Convergence flag, status word, outer (ring) iterations, total roller Newton iterations,
-        final max scaled ring residual (dimensionless) and wall time [s].
+        Convergence flag, :class:`SolveStatus`, outer (ring) iterations, total roller Newton
+        iterations, final max scaled ring residual (dimensionless) and wall time [s].
+    evaluations : contact evaluations of all rollers this solve cost (a line search on 3 of
+        80 rollers counts 3/80): the machine-free measure of its work.
     displacement : (5,) ring displacement (x, y, z [m], tilt_x, tilt_y [rad]).
     load : (5,) load vector (Fx, Fy, Fz [N], Mx, My [N m]): applied for load-controlled DOFs,
         the reaction needed to hold a displacement-controlled DOF.
@@ -112,11 +168,12 @@ class SolveResult:
     """
 
     converged: bool
-    status: str
+    status: SolveStatus
     iterations: int
     roller_iterations: int
     residual: float
     solve_time: float
+    evaluations: float
     displacement: NDArray[np.float64]
     load: NDArray[np.float64]
     controlled: NDArray[np.bool_]
@@ -151,8 +208,9 @@ class SolveResult:
         loads = ('fx', 'fy', 'fz', 'mx', 'my')
         out = {
             'converged': bool(self.converged),
-            'status': self.status,
+            'status': str(self.status),
             'iterations': int(self.iterations),
+            'evaluations': float(self.evaluations),
             'roller_iterations': int(self.roller_iterations),
             'residual': float(self.residual),
             'solve_time': float(self.solve_time),
@@ -190,39 +248,19 @@ class SolveResult:
         return out
 
 
-def hertz_pressure(line_load, r_eq, e_star):
-    """
-    Hertz maximum line-contact pressure p0 = sqrt(q' E* / (pi R_eq))  (spec 8).
-
-    Parameters
-    ----------
-    line_load : array
-        Line load q' = q / dl [N/mm].
-    r_eq : array
-        Equivalent radius [mm].
-    e_star : float
-        E / (2 (1 - nu^2)) [MPa].
-
-    Returns
-    -------
-    array
-        Pressure [MPa].
-
-    """
-    return np.sqrt(np.maximum(line_load, 0.0) * e_star / (math.pi * r_eq))
-
-
-def build_result(model: 'BearingModel', case: 'LoadCase', delta, w, ev, status, iterations,
-                 roller_iterations, residual, solve_time, cache=None) -> SolveResult:
-    """Assemble a :class:`SolveResult` (SI) from the final core state."""
-    g = model.geometry
+def build_result(contact: 'ContactModel', case: 'LoadCase', attempt: 'Attempt',
+                 iterations: int, roller_iterations: int, solve_time: float,
+                 evaluations: float, cache: Optional[WarmCache] = None) -> SolveResult:
+    """Assemble a :class:`SolveResult` (SI) from the state a solve ended in (core units)."""
+    g = contact.geometry
+    delta, w, ev = attempt.delta, attempt.w, attempt.evaluation
     z = g.n_rollers
     shape = (2, z)
     slices = ev.slices.reshape(2, z, 2, -1)              # row, roller, contact, slice
     slice_i = slices[:, :, 0]
     slice_o = slices[:, :, 1]
     # hertz_pressure(q / dl, R_eq, E*) in Pa, as sqrt(q) times a per-slice factor.
-    pressure = np.sqrt(slices * model._pressure_factor)
+    pressure = np.sqrt(slices * contact.pressure_factor)
     p_i = pressure[:, :, 0]
     p_o = pressure[:, :, 1]
     max_p = pressure.max(axis=(2, 3))
@@ -230,32 +268,27 @@ def build_result(model: 'BearingModel', case: 'LoadCase', delta, w, ev, status, 
     outer = ev.q_o.reshape(shape)
     flange = ev.q_f.reshape(shape)
     free = case.free
-    ring_load = -model._ring_force(ev)            # external load the ring is in balance with
+    ring_load = -contact.ring_force(ev)            # external load the ring is in balance with
     load = np.where(free, np.array(case.loads), ring_load * LOAD_TO_SI)
-    # Outer-ring check (spec 6.3): sum T^T (G_o - mu Q_o f_o), from the outer slice loads
-    # themselves (independent of the residual the solver drove to zero).
-    outer_gen = np.empty_like(w)
-    outer_gen[:, :2] = g.n_o * ev.q_o[:, None]
-    outer_gen[:, 2] = -g.sign * (ev.slices[:, 1] @ g.s_k)
-    outer_gen -= (g.mu * ev.q_o)[:, None] * g.f_o
-    outer_reaction = (model._t_flat_t @ outer_gen.reshape(-1)) * LOAD_TO_SI
+    outer_reaction = contact.outer_ring_force(ev) * LOAD_TO_SI
     azimuth = g.psi[:z].copy()
-    peak_inner = inner.max()
+    idle = non_contact(inner)
     rows = []
     raceway = np.maximum(inner, outer)
     for i in range(2):
         j = int(np.argmax(raceway[i]))
-        non_contact = np.nonzero(inner[i] < NON_CONTACT_FRACTION * peak_inner)[0] \
-            if peak_inner > 0.0 else np.arange(z)
+        not_touching = np.nonzero(idle[i])[0]
         rows.append(RowSummary(
             row=i + 1, max_load=float(raceway[i, j]), max_load_azimuth=float(azimuth[j]),
             max_load_roller=j, max_flange_load=float(flange[i].max()),
-            max_pressure=float(max_p[i].max()), loaded_rollers=int(z - non_contact.size),
-            non_contact_rollers=non_contact.tolist(),
-            non_contact_arc=float(non_contact.size * 2.0 * math.pi / z)))
+            max_pressure=float(max_p[i].max()), loaded_rollers=int(z - not_touching.size),
+            non_contact_rollers=not_touching.tolist(),
+            non_contact_arc=float(not_touching.size * 2.0 * math.pi / z)))
+    status = attempt.status
     return SolveResult(
-        converged=status.startswith('converged'), status=status, iterations=iterations,
-        roller_iterations=roller_iterations, residual=float(residual), solve_time=solve_time,
+        converged=status.converged, status=status, iterations=iterations,
+        roller_iterations=roller_iterations, residual=float(attempt.residual),
+        solve_time=solve_time, evaluations=evaluations,
         displacement=delta * DISPLACEMENT_TO_SI, load=load, controlled=~free,
         applied=np.array(case.loads), outer_ring_reaction=outer_reaction, azimuth=azimuth,
         inner=inner, outer=outer, flange=flange,

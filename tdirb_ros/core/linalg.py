@@ -1,0 +1,91 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Small dense linear algebra batched over rollers: stacks of 3x3 systems, short max-norms."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def _adjugate_index():
+    """
+    Gather index of the adjugate of a flattened 3x3 a: adj = a[i0] a[i1] - a[i2] a[i3].
+
+    Returned as one (36,) index into the 9 entries, rows i0..i3 of 9 each.
+    """
+    rows = [[], [], [], []]
+    for i in range(3):
+        for j in range(3):           # inverse[i][j] = cofactor[j][i] / det
+            r1, r2, c1, c2 = (j + 1) % 3, (j + 2) % 3, (i + 1) % 3, (i + 2) % 3
+            for row, k in zip(rows, (3 * r1 + c1, 3 * r2 + c2, 3 * r1 + c2, 3 * r2 + c1)):
+                row.append(k)
+    return np.array(rows).ravel()
+
+
+_ADJ = _adjugate_index()
+
+
+def inverse_batched(a, locked=None):
+    """
+    Inverse of a stack of 3x3 matrices (n, 3, 3) by the adjugate (one vectorised pass).
+
+    A roller matrix can be numerically singular (a near-rigid rib next to the 1e-3 N/mm
+    regularisation); those rollers get the pseudo-inverse. Rows in ``locked`` (n,) bool get
+    the inverse of their translational 2x2 block, padded with zeros (tilt held).
+    """
+    if locked is not None and locked.any():
+        a = a.copy()
+        a[locked, 2, :2] = a[locked, :2, 2] = 0.0
+        a[locked, 2, 2] = 1.0
+        inv = inverse_batched(a)
+        inv[locked, 2, 2] = 0.0
+        return inv
+    f = a.reshape(-1, 9)
+    g = f[:, _ADJ].reshape(-1, 4, 9)
+    adj = g[:, 0] * g[:, 1] - g[:, 2] * g[:, 3]
+    det = np.add.reduce(f[:, :3] * adj[:, ::3], axis=1)
+    if np.minimum.reduce(np.abs(det)) > 0.0 and math.isfinite(np.add.reduce(det)):
+        return (adj / det[:, None]).reshape(-1, 3, 3)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        inv = adj / det[:, None]
+    bad = ~np.isfinite(inv).all(axis=1)
+    inv[bad] = np.linalg.pinv(a[bad]).reshape(-1, 9)
+    return inv.reshape(-1, 3, 3)
+
+
+def solve_batched(a, b):
+    """
+    Solve A x = b for a stack of 3x3 A; b is (n, 3) or (n, 3, k) (LU, backward stable).
+
+    Rollers whose matrix is numerically singular fall back to the least-squares solution.
+    The roller line searches use this one; the joint step uses the cheaper adjugate
+    (:func:`inverse_batched`), whose rounding moved a seeded case over a stall boundary when
+    the line searches used it too.
+    """
+    vector = b.ndim == 2
+    rhs = b[:, :, None] if vector else b
+    try:
+        x = np.linalg.solve(a, rhs)
+    except np.linalg.LinAlgError:
+        x = np.stack([np.linalg.lstsq(a_j, b_j, rcond=None)[0] for a_j, b_j in zip(a, rhs)])
+    return x[:, :, 0] if vector else x
+
+
+def max_abs(v) -> float:
+    """Largest |v_i| of a short vector (the 5 ring DOFs), NaN if any is; no numpy overhead."""
+    values = [abs(x) for x in v.tolist()]
+    return max(values) if sum(values) == sum(values) else math.nan     # NaN != NaN

@@ -1,0 +1,389 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The two Newton iterations on the ring and the joint step they share (docs/solver.md).
+
+* :func:`fast_newton` - ring and all rollers together, one evaluation per iteration, no roller
+  sub-iterations: the path of a warm start (a message close to the last one).
+* :func:`nested_newton` - every ring trial first balances every roller (:mod:`.rollers`), then
+  the ring's free DOFs move by Newton on the condensed tangent, with a trust region and an
+  Armijo line search: slower, and robust from a cold start.
+
+Both return an :class:`Attempt`. Units: N / mm / rad.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import NamedTuple, Optional
+
+import numpy as np
+
+from .contact import Evaluation
+from .linalg import inverse_batched, max_abs
+from .loadcase import SolverOptions
+from .results import SolveStatus
+from .rollers import ARMIJO, clip_to_ring, RollerSolver
+
+# Ring step limits of the nested Newton at trust 1 (mm, mm, mm, rad, rad): about the
+# elastic approach of a loaded roller, so that one step cannot pass over the load zone.
+RING_STEP_LIMITS = np.array([0.05, 0.05, 0.05, 5e-4, 5e-4])
+# Trust-region range of the nested Newton, in multiples of RING_STEP_LIMITS.
+TRUST_MIN, TRUST_MAX = 0.05, 32.0
+# Ring line-search halvings before the nested Newton takes the smallest step anyway.
+RING_HALVINGS = 10
+# Smallest roller reach when the nested Newton's predictor is clipped to the ring motion [mm].
+NESTED_ROLLER_REACH = 1e-6
+# The fast path may step 8x as far as the nested Newton at trust 1: a warm start is near.
+FAST_LIMITS = 8.0 * RING_STEP_LIMITS
+# Iterations of the fast path before it gives up (a warm solve takes 2-4).
+FAST_ITERATIONS = 25
+# It gives up (or accepts a stall below the stall tolerance) when the ring residual fell by
+# less than 1 - FAST_RATIO over FAST_SPAN iterations.
+FAST_SPAN = 5
+FAST_RATIO = 0.9
+# Halvings of a fast step whose ring residual grew more than FAST_GROWTH times: a small growth
+# comes from an edge roller moved to its rest pose or seat, which a shorter step does not undo.
+FAST_HALVINGS = 3
+FAST_GROWTH = 2.0
+# Smallest per-roller reach of a fast step [mm]; the tilt reach is this over half a roller.
+FAST_ROLLER_REACH = 0.02
+# Edge rollers below SMALL_ROLLER_LOAD x F_ref may stay unbalanced (or have their tilt held)
+# while their residuals add up to < SMALL_ROLLER_RESIDUAL x F_ref: 5x inside the tolerance of
+# the outer-ring balance check (1e-5 F_ref).
+SMALL_ROLLER_LOAD = 1e-4
+SMALL_ROLLER_RESIDUAL = 2e-6
+# A stuck light roller gets its tilt held from fast iteration LOCK_AFTER on and once the
+# scaled ring residual is below LOCK_BELOW: earlier, the residual jump of the new load case
+# itself looks like being stuck.
+LOCK_AFTER = 3
+LOCK_BELOW = 1e-3
+# Stall rule of the nested Newton: < 10 % progress over STALL_SPAN iterations below 1e-3.
+STALL_SPAN = 5
+STALL_BELOW = 1e-3
+# Cold start: free translations this far [mm] along the applied force, rollers at w = 0.
+COLD_START_MM = 0.03
+# Ring residual (scaled) below which rollers frozen at the slicing limit stay frozen.
+PERSISTENT_FREEZE_BELOW = 1e-4
+# Relative roller tolerance of an inexact ring trial: rollers are solved to this fraction of
+# the present ring residual, never tighter than needed.
+INEXACT_ROLLERS = 1e-4
+
+
+class Attempt(NamedTuple):
+    """Where one strategy ended: the state, why it stopped, the work it did (core units)."""
+
+    delta: np.ndarray           # ring displacement (5,)
+    w: np.ndarray               # roller motions (n, 3)
+    status: SolveStatus
+    iterations: int             # outer (ring) iterations
+    roller_iterations: int
+    residual: float             # max scaled ring residual at (delta, w)
+    evaluation: Evaluation      # the contact state at (delta, w), with tangents
+
+
+class Scales(NamedTuple):
+    """Scaling of one load case: F_ref, ring scale and its inverse, roller tolerance, floor."""
+
+    f_ref: float
+    ring: np.ndarray            # (5,) N, N, N, N mm, N mm
+    inverse: np.ndarray         # 1 / ring on the free DOFs, 0 on the prescribed ones
+    roller_tolerance: float
+    load_floor: float
+
+
+def scales(rollers: RollerSolver, loads, free) -> Scales:
+    """
+    Return the scales of a load case: the scaled ring error is max |R_g * inverse|.
+
+    F_ref is the largest of the force, the moment over r_C and 1 kN. Rollers are solved to
+    1e-8 F_ref (at least 1e-5 N) and those below 10 times that are accepted as they are.
+    """
+    g = rollers.geometry
+    fx, fy, fz, mx, my = loads.tolist()
+    f_ref = max(math.sqrt(fx * fx + fy * fy + fz * fz), math.hypot(mx, my) / g.r_c, 1000.0)
+    scale = np.array([f_ref] * 3 + [f_ref * g.r_c] * 2)
+    tol_r = max(1e-8 * f_ref, 1e-5)
+    return Scales(f_ref, scale, np.where(free, 1.0 / scale, 0.0), tol_r, 10.0 * tol_r)
+
+
+def cold_start(rollers: RollerSolver, loads, free, prescribed):
+    """Return the cold start (delta, w): COLD_START_MM along the applied force, w = 0."""
+    delta = np.zeros(5)
+    w = np.zeros((rollers.geometry.n_total, 3))
+    force = np.where(free[:3], loads[:3], 0.0)
+    norm = np.linalg.norm(force)
+    if norm > 0.0:
+        delta[:3] = COLD_START_MM * force / norm
+    delta[~free] = prescribed[~free]
+    return delta, w
+
+
+def joint_step(rollers: RollerSolver, ev, r_g, free, scale, limits, fixed=None, accepted=None,
+               locked=None):
+    """
+    Newton step of ring and rollers together by block elimination (S-14).
+
+    ``fixed`` (5,) gives the step of the displacement-controlled DOFs (a changed
+    prescription; default 0): the free DOFs and the rollers then follow it consistently (the
+    first-order predictor). Returns (d_delta, d_w, d_u, limited) with d_delta limited to
+    ``limits`` (whole step scaled), or the unbalanced-load direction when the condensed
+    tangent is singular. Rollers in ``accepted`` (n,) bool keep their residual (barely touching
+    or frozen at the slicing limit: correcting it would move them far on their nearly singular
+    A); they only follow the ring. Rollers in ``locked`` keep their tilt (their tangent is
+    condensed over the translations only).
+    """
+    cm = rollers.contact
+    # Block elimination in one pass: x = A^-1 [P T | R] (n, 3, 6) and y = P x give the
+    # condensed tangent T^T P (I + A^-1 P) T and T^T P A^-1 R together, and the roller
+    # predictor dw = -A^-1 (R + P T d_delta) = -x [d_delta; 1].
+    p_t = ev.p @ rollers.geometry.t_matrix                       # (n, 3, 5)
+    x = inverse_batched(ev.a, locked) @ np.concatenate([p_t, ev.r[:, :, None]], axis=2)
+    if accepted is not None:
+        x[accepted, :, 5] = 0.0
+    y = ev.p @ x
+    y[:, :, :5] += p_t
+    condensed = cm.t_flat_t @ y.reshape(-1, 6)                    # (5, 6)
+    k_c = -condensed[:, :5]
+    rhs = condensed[:, 5] - r_g
+    extended = np.zeros(6)                                        # (d_delta, 1)
+    extended[5] = 1.0
+    step = extended[:5]
+    if fixed is not None:
+        step[~free] = fixed[~free]
+        rhs -= k_c @ step
+    try:
+        step[free] = np.linalg.solve(k_c[free][:, free], rhs[free])
+        if not math.isfinite(float(step.sum())):
+            raise np.linalg.LinAlgError
+    except np.linalg.LinAlgError:
+        # No stiffness yet (nothing in contact): push along the unbalanced load.
+        step[free] = r_g[free] / scale[free]
+    ratio = float((np.abs(step) / limits).max())
+    if ratio > 1.0:
+        step /= ratio
+    du = cm.u(step)
+    d_w = -(x @ extended)
+    return step, d_w, du, ratio > 1.0
+
+
+def fast_newton(rollers: RollerSolver, loads, free, delta, w, target, opts: SolverOptions,
+                ev: Optional[Evaluation] = None, max_iterations: int = FAST_ITERATIONS):
+    """
+    Simultaneous Newton on the ring and all rollers, one evaluation per iteration.
+
+    The cheap path for warm starts: no line search, no roller sub-iterations. The prescribed
+    DOFs move from ``delta`` to ``target`` within its steps, the rollers following. Rollers
+    touching one raceway or none wait in their rest pose, loaded rollers off their rib are
+    seated, and stuck light rollers get their tilt held (:mod:`.rollers`). Returns an
+    :class:`Attempt`, FAST_FAILED when it does not converge within ``max_iterations``.
+    """
+    cm = rollers.contact
+    g = rollers.geometry
+    sc = scales(rollers, loads, free)
+    small_load = SMALL_ROLLER_LOAD * sc.f_ref
+    budget = SMALL_ROLLER_RESIDUAL * sc.f_ref
+    w = w.copy()
+    delta = delta.copy()
+    if ev is None or ev.a is None:
+        ev = cm.evaluate(cm.rollers, cm.u(delta) - w, w)
+    history = []
+    locked = np.zeros(w.shape[0], dtype=bool)
+    previous_err = None
+    r_g = loads + cm.ring_force(ev)
+    err = max_abs(r_g * sc.inverse)
+    fixed = np.where(free, 0.0, target - delta)            # prescription still to reach
+    moving = bool(fixed.any())
+    for it in range(max_iterations + 1):
+        load = ev.q_i + ev.q_o + ev.q_f
+        roller_err = rollers.error(ev, locked)
+        # A lightly loaded roller whose residual stopped falling and whose contact cannot
+        # carry the friction couple has no moment equilibrium in reach: hold its tilt and
+        # balance its forces only.
+        if it >= LOCK_AFTER and err < LOCK_BELOW:
+            lock = (load >= sc.load_floor) & (load < small_load) \
+                & (roller_err > sc.roller_tolerance) & (roller_err > 0.5 * previous_err) \
+                & ~locked
+            if lock.any():
+                lock[lock] = rollers.couple_out_of_reach(ev, np.nonzero(lock)[0])
+                if lock.any():
+                    locked |= lock
+                    roller_err = rollers.error(ev, locked)
+        previous_err = roller_err
+        unconverged = (roller_err > sc.roller_tolerance) & (load >= sc.load_floor)
+        small = unconverged & (load < small_load)
+        if err < opts.tolerance and not moving and not (unconverged & ~small).any():
+            unbalanced = roller_err[small].sum() + rollers.held_moment(ev, locked)
+            if unbalanced <= budget:
+                return Attempt(delta, w, SolveStatus.CONVERGED, it, it, err, ev)
+            if not unconverged.any():
+                break        # only held tilts are left unbalanced: iterating cannot help
+        history.append(err)
+        # Give up when the residual stops falling (the nested Newton takes over) or accept a
+        # stall below the stall tolerance as the nested Newton does.
+        stalled = it >= FAST_SPAN and err > FAST_RATIO * history[-FAST_SPAN]
+        if stalled and err < opts.stall_tolerance and not moving \
+                and roller_err[unconverged].sum() + rollers.held_moment(ev, locked) <= budget:
+            return Attempt(delta, w, SolveStatus.CONVERGED_STALLED, it, it, err, ev)
+        if it == max_iterations or stalled:
+            break
+        step, d_w, du, limited = joint_step(rollers, ev, r_g, free, sc.ring, FAST_LIMITS,
+                                            fixed if moving else None,
+                                            accepted=~unconverged, locked=locked)
+        # Tilts too: a light roller's tilt step (small rotational stiffness) would dig its
+        # ends in; the roller end may move as far as its centre may.
+        d_w = clip_to_ring(du, d_w, FAST_ROLLER_REACH, 0.5 * g.l_we)
+        both = (ev.q_i > 0.0) & (ev.q_o > 0.0)
+        idle = None if both.all() else ~both[:, None]
+        unseated = np.flatnonzero(both & (ev.q_f == 0.0))
+        # Backtrack the joint step while the ring residual grows by more than FAST_GROWTH (a
+        # roller entering or leaving contact at the edge of the load zone makes the full step
+        # overshoot).
+        for halving in range(FAST_HALVINGS + 1):
+            alpha = 0.5 ** halving
+            delta_try = delta + alpha * step
+            if not limited and halving == 0:
+                delta_try[~free] = target[~free]          # exactly, not up to rounding
+            w_try = w + alpha * d_w
+            u_try = cm.u(delta_try)
+            if idle is not None:
+                w_try = np.where(idle, rollers.rest_pose(u_try), w_try)
+            if unseated.size:
+                w_try[unseated] = rollers.rib_seat(unseated, u_try[unseated], w_try[unseated],
+                                                   ev.q_o[unseated])
+            ev_try = cm.evaluate(cm.rollers, u_try - w_try, w_try)
+            r_try = loads + cm.ring_force(ev_try)
+            err_try = max_abs(r_try * sc.inverse)
+            # A step that moves a prescription changes the problem: nothing to compare with.
+            if err_try <= FAST_GROWTH * err or halving == FAST_HALVINGS or moving:
+                break
+        if moving:
+            fixed = np.where(free, 0.0, target - delta_try)
+            moving = bool(fixed.any())
+        delta, w, ev, r_g, err = delta_try, w_try, ev_try, r_try, err_try
+    return Attempt(delta, w, SolveStatus.FAST_FAILED, it, it, err, ev)
+
+
+def continuation(rollers: RollerSolver, loads, target, free, delta, w, cache, opts,
+                 parts: int) -> Attempt:
+    """
+    Fast path in ``parts`` equal steps from the previous case (``cache``) to this one.
+
+    For a jump the linear predictor cannot bridge (rollers entering or leaving contact over a
+    large change of load or prescribed tilt). Returns the attempt of the last step; its
+    iteration counts are the sum over all steps tried.
+    """
+    ev, loads0, target0 = cache.evaluation, cache.loads, cache.delta
+    its = 0
+    out = None
+    for k in range(1, parts + 1):
+        t = k / parts
+        out = fast_newton(rollers, loads0 + t * (loads - loads0), free, delta, w,
+                          target0 + t * (target - target0), opts, ev)
+        its += out.iterations
+        if not out.status.converged:
+            break
+        delta, w, ev = out.delta, out.w, out.evaluation
+    return out._replace(iterations=its, roller_iterations=its)
+
+
+def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOptions, t0,
+                  persist_freeze=0.0, rough=False) -> Attempt:
+    """
+    Outer Newton on the free ring DOFs with the condensed tangent, rollers balanced inside.
+
+    Rollers frozen at the slicing limit stay frozen once the ring residual is below
+    ``persist_freeze`` (0 = never). ``rough``: stop at the ring tolerance without the final
+    tightening of the rollers (a start for the fast path, not a result).
+    """
+    cm = rollers.contact
+    g = rollers.geometry
+    sc = scales(rollers, loads, free)
+    roller_its = 0
+    held = (np.zeros(w.shape[0], dtype=bool),) * 2          # (frozen, tilt locked)
+
+    def ring_state(delta_, w_, err_hint):
+        # Near convergence, rollers frozen at the slicing limit are not iterated on again;
+        # they follow the ring by the linear predictor only, so R_g(delta) stays smooth
+        # (re-freezing them elsewhere in every trial made it noisy). Far from it, every
+        # roller solve starts unfrozen (a roller frozen in a bad early state stays wrong).
+        nonlocal roller_its
+        tol = max(sc.roller_tolerance, INEXACT_ROLLERS * err_hint * sc.f_ref)
+        u = cm.u(delta_)
+        keep = held if err_hint < persist_freeze else (None, None)
+        w_, ev_, ok_, frozen_, locked_, its_ = rollers.equilibrate(
+            u, w_, tol, opts.max_roller_iterations, sc.load_floor, keep[0], keep[1],
+            SMALL_ROLLER_LOAD * sc.f_ref)
+        roller_its += its_
+        r_g = loads + cm.ring_force(ev_)
+        err_ = max_abs(r_g * sc.inverse)
+        return w_, ev_, r_g, err_, ok_ and tol <= sc.roller_tolerance, (frozen_, locked_)
+
+    w, ev, r_g, err, tight, held = ring_state(delta, w, 1.0)
+    trust = 1.0
+    history = [err]
+    status = SolveStatus.MAX_ITERATIONS
+    iteration = 0
+    while True:
+        if err < opts.tolerance:
+            if tight or rough:
+                status = SolveStatus.CONVERGED
+                break
+            if iteration >= opts.max_iterations:
+                status = SolveStatus.ROLLERS_NOT_CONVERGED
+                break
+            iteration += 1
+            w, ev, r_g, err, tight, held = ring_state(delta, w, 0.0)
+            continue
+        if iteration >= opts.max_iterations:
+            status = SolveStatus.MAX_ITERATIONS
+            break
+        if opts.max_time_s is not None and time.perf_counter() - t0 > opts.max_time_s:
+            status = SolveStatus.TIME_LIMIT
+            break
+        iteration += 1
+        step, dw, du, limited = joint_step(rollers, ev, r_g, free, sc.ring,
+                                           RING_STEP_LIMITS * trust, locked=held[1])
+        dw = clip_to_ring(du, dw, NESTED_ROLLER_REACH, half_length=0.5 * g.l_we)
+        alpha = 1.0
+        accepted = False
+        for _ in range(RING_HALVINGS):                       # Armijo on the max-norm
+            trial = ring_state(delta + alpha * step, w + alpha * dw, err)
+            if trial[3] <= (1.0 - ARMIJO * alpha) * err:
+                accepted = True
+                break
+            alpha *= 0.5
+        if not accepted:
+            if err < opts.stall_tolerance:
+                w, ev, r_g, err, tight, held = ring_state(delta, w, 0.0)
+                status = SolveStatus.CONVERGED_STALLED
+                break
+            # Take the smallest step anyway and shrink the trust region.
+            trust = max(trust * 0.25, TRUST_MIN)
+        delta = delta + alpha * step
+        w, ev, r_g, err, tight, held = trial
+        if accepted and alpha == 1.0 and limited:
+            trust = min(trust * 2.0, TRUST_MAX)
+        elif alpha < 1.0:
+            trust = max(trust * 0.5, TRUST_MIN)
+        history.append(err)
+        if len(history) > STALL_SPAN and err < STALL_BELOW \
+                and err > 0.9 * history[-STALL_SPAN - 1] and err < opts.stall_tolerance:
+            w, ev, r_g, err, tight, held = ring_state(delta, w, 0.0)
+            if err < opts.stall_tolerance:
+                status = SolveStatus.CONVERGED_STALLED
+                break
+    return Attempt(delta, w, status, iteration, roller_its, err, ev)

@@ -1,0 +1,326 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The rollers' own equilibrium, and the devices that rollers at the edge of the load zone need.
+
+A damped Newton balances every roller at once for a given ring motion (docs/solver.md).
+
+Each roller has three unknowns w = (radial, axial, tilt) and three equations R_w(w) = 0 (S-12).
+In the middle of the load zone a plain Newton step converges in a few iterations. At the edge
+it does not, for reasons of the model itself, and each device below answers one of them:
+
+* :meth:`RollerSolver.rest_pose` - a roller touching one raceway or none has no stiffness in
+  the direction it would need to move; it waits in a pose where it will enter contact cleanly.
+* :meth:`RollerSolver.rib_seat` - a loaded roller off its rib has no axial stiffness at all; it
+  is moved onto the rib with the rib load a balanced roller carries.
+* :meth:`RollerSolver.couple_out_of_reach` - the friction law asks a moment 2 mu h_D Q of the
+  raceway slices; a light roller whose contact is too short cannot give it, so its tilt is held.
+
+Units: N / mm / rad.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .contact import ContactModel, Evaluation, raceway_normals, RollerSet
+from .geometry import Geometry
+from .linalg import solve_batched
+
+# Roller step limits of one Newton step: translation [mm] and tilt [rad] (the spec's inner
+# step limit; a larger step jumps over the narrow contact band of a lightly loaded roller).
+ROLLER_STEP_MM = 0.02
+ROLLER_STEP_RAD = 5e-4
+# A roller whose full step was cut by the limit may take up to this many times the limit next.
+ROLLER_TRUST_MAX = 64.0
+# Armijo halvings of a roller step before the roller tries its fallback direction, and as many
+# again before it is frozen at the slicing limit (fewer left edge rollers unconverged).
+MAX_HALVINGS = 12
+# Armijo sufficient-decrease factor of the roller and ring line searches.
+ARMIJO = 1e-4
+# Re-solves of the active-set step before its predicted contact set must have settled.
+ACTIVE_SET_SOLVES = 4
+
+
+class RollerSolver:
+    """Roller equilibrium of one bearing: error measures, edge devices, the roller Newton."""
+
+    def __init__(self, contact: ContactModel):
+        g = contact.geometry
+        self.contact = contact
+        self.geometry = g
+        self.scale = np.array([1.0, 1.0, 2.0 / g.l_we])      # scaled roller norm (N, N, N mm)
+        self.scale_held = self.scale * [1.0, 1.0, 0.0]       # tilt held: forces only
+        self.pose_map, self.pose_offset = _rest_pose(g)
+        self.axis = np.zeros((g.n_total, 3))                  # e_zeta, to the large end
+        self.axis[:, 0] = math.sin(g.alpha_m)
+        self.axis[:, 1] = -g.sign * math.cos(g.alpha_m)
+        self.flange_ratio = _flange_ratio(g)
+
+    # ------------------------------------------------------------------ measures
+    def error(self, ev: Evaluation, locked=None):
+        """
+        Scaled roller residual, min of with and without regularisation, (n,).
+
+        Rollers in ``locked`` (n,) bool have their tilt held: only their forces count.
+        """
+        scale = self.scale
+        if locked is not None and locked.any():
+            scale = np.where(locked[:, None, None], self.scale_held, scale)
+        return np.minimum.reduce(np.maximum.reduce(np.abs(ev.residuals * scale), axis=2), axis=1)
+
+    def merit(self, r, locked):
+        """Scaled squared roller residual; a held tilt's moment does not count."""
+        scaled = (r * self.scale) ** 2
+        scaled[locked, 2] = 0.0
+        return scaled.sum(axis=1)
+
+    def held_moment(self, ev: Evaluation, locked) -> float:
+        """Return the summed moment residual of the tilt-held rollers over r_C, as N."""
+        return float(np.abs(ev.r[locked, 2]).sum()) / self.geometry.r_c if locked.any() else 0.0
+
+    # ------------------------------------------------------------------ edge devices
+    def rest_pose(self, u):
+        """
+        Pose of every roller for the inner-ring motion u when nothing loads it, (n, 3).
+
+        The rib just touches the large end, the roller sits midway between the raceways and
+        its tilt is half the ring's. Any pose without contact is an equilibrium (up to the
+        vanishing regularisation); in this one a roller enters the load zone already at its
+        rib instead of sliding there over many damped Newton steps.
+        """
+        return (self.pose_map @ u[:, :, None])[:, :, 0] + self.pose_offset
+
+    def rib_seat(self, idx, u, w, q_o):
+        """
+        Move the loaded rollers ``idx`` along their axis onto the rib, (k, 3) new w.
+
+        Without rib contact a roller has no axial stiffness and Newton cannot find the rib.
+        The seat is the rib approach that carries Q_f = (Q_f / Q_o) Q_o of a balanced roller
+        (the first two rows of S-12), for the roller's present outer load.
+        """
+        g = self.geometry
+        seat = (self.flange_ratio[idx] * q_o / g.c_f) ** (2.0 / 3.0)
+        d_f = np.einsum('ij,ij->i', u - w, self.contact.rollers.b_f[idx]) - g.flange_gap
+        return w + ((seat - d_f) / math.cos(g.mu0))[:, None] * self.axis[idx]
+
+    def couple_out_of_reach(self, ev: Evaluation, idx):
+        """
+        Whether rollers ``idx`` lack a moment equilibrium at their present contact (k,) bool.
+
+        With Q_i ~ Q_o = Q, the moment row of S-12 asks M_o - M_i ~ 2 mu h_D Q of the raceway
+        slices; those can give at most Q times the span between the outermost loaded slices.
+        A roller whose contact spans less cannot balance the friction couple: its tilt is held
+        instead. Without friction every roller can balance.
+        """
+        g = self.geometry
+        loaded = (ev.slices[idx] > 0.0).any(axis=1)                      # (k, n_s)
+        span = np.where(loaded, g.s_k, -np.inf).max(axis=1) \
+            - np.where(loaded, g.s_k, np.inf).min(axis=1)
+        return span < 2.0 * g.mu * g.h_d
+
+    # ------------------------------------------------------------------ roller Newton
+    def equilibrate(self, u, w, tol, max_iterations, load_floor=0.0, frozen=None,
+                    locked=None, lock_below=0.0):
+        """
+        Damped Newton on all rollers at once for a fixed ring motion u.
+
+        Each roller has its own step limit, starting at ROLLER_STEP_MM / ROLLER_STEP_RAD and
+        doubling (up to ROLLER_TRUST_MAX times) after every full step that the limit cut,
+        halving after a backtracked one; a roller far from equilibrium (e.g. after a large ring
+        step) then needs a few iterations instead of dozens. Rollers whose total contact load
+        is below ``max(10 tol, load_floor)`` [N] are accepted as they are ("barely touching").
+
+        When no descent is found along the Newton direction, a roller lighter than
+        ``lock_below`` [N] gets its tilt held (``locked``: no moment equilibrium in reach) and
+        only its forces are balanced; a heavier one tries the active-set direction. Rollers in
+        ``frozen`` (n,) bool are left where they are; rollers on which no descent is found
+        either way are added to it.
+
+        Returns (w, ev, ok, frozen, locked, iterations): ``ok`` is False when some roller hit
+        the iteration cap; ``ev`` holds tangents at the returned w.
+        """
+        cm = self.contact
+        n = w.shape[0]
+        frozen = np.zeros(n, dtype=bool) if frozen is None else frozen.copy()
+        locked = np.zeros(n, dtype=bool) if locked is None else locked.copy()
+        floor = max(10.0 * tol, load_floor)
+        rs = cm.rollers
+        w = w.copy()
+        ev = cm.evaluate(rs, u - w, w)
+        trust = np.ones(n)
+        for it in range(max_iterations):
+            err = self.error(ev, locked)
+            load = ev.q_i + ev.q_o + ev.q_f
+            active = (err > tol) & (load >= floor) & ~frozen
+            if not active.any():
+                return w, ev, True, frozen, locked, it
+            idx = np.nonzero(active)[0]
+            step, limited = roller_step(ev.a[idx], ev.r[idx], locked[idx], trust[idx])
+            merit0 = self.merit(ev.r[idx], locked[idx])
+            sub_rs = rs.subset(idx)
+            alpha = np.ones(idx.size)
+            pending = np.ones(idx.size, dtype=bool)
+            fallback = False
+            for halving in range(2 * MAX_HALVINGS + 2):   # Armijo, factor 1/2
+                p_idx = np.nonzero(pending)[0]
+                w_try = w[idx[p_idx]] + alpha[p_idx, None] * step[p_idx]
+                rs_try = sub_rs if p_idx.size == idx.size else sub_rs.subset(p_idx)
+                ev_try = cm.evaluate(rs_try, u[idx[p_idx]] - w_try, w_try)
+                merit = self.merit(ev_try.r, locked[idx[p_idx]])
+                ok = merit <= (1.0 - ARMIJO * alpha[p_idx]) * merit0[p_idx]
+                take = idx[p_idx[ok]]
+                w[take] = w_try[ok]
+                ev.take(take, ev_try.subset(ok))
+                pending[p_idx[ok]] = False
+                if not pending.any():
+                    break
+                if halving == MAX_HALVINGS and not fallback:
+                    fallback = True
+                    stuck = idx[pending]
+                    light = (load[stuck] < lock_below) & ~locked[stuck]
+                    if light.any():
+                        light[light] = self.couple_out_of_reach(ev, stuck[light])
+                    if light.any():
+                        # Hold the tilt of light rollers and balance their forces only.
+                        locked[stuck[light]] = True
+                        where = np.nonzero(pending)[0][light]
+                        step[where] = roller_step(ev.a[stuck[light]], ev.r[stuck[light]],
+                                                  locked[stuck[light]], trust[stuck[light]])[0]
+                        merit0[where] = self.merit(ev.r[stuck[light]], locked[stuck[light]])
+                    if (~light).any():
+                        # No descent along the Newton direction: the tangent model misses
+                        # slices that the step closes (stiffness delta^(1/9) is 0 at contact)
+                        # or opens. Re-solve with the contact set the step predicts.
+                        heavy = stuck[~light]
+                        step[np.nonzero(pending)[0][~light]] = self.active_set_direction(
+                            rs.subset(heavy), u[heavy], w[heavy], ev.a[heavy], ev.r[heavy])
+                    alpha[pending] = 1.0
+                    continue
+                if halving == 2 * MAX_HALVINGS + 1:
+                    # No descent either way: the roller's contact is narrower than a slice and
+                    # it rocks between slices. Leave it where it is for the rest of this solve.
+                    frozen[idx[pending]] = True
+                    break
+                alpha[pending] *= 0.5
+            grow = limited & (alpha == 1.0)
+            trust[idx[grow]] = np.minimum(trust[idx[grow]] * 2.0, ROLLER_TRUST_MAX)
+            shrink = alpha < 1.0
+            trust[idx[shrink]] = np.maximum(trust[idx[shrink]] * 0.5, 1.0)
+        err = self.error(ev, locked)
+        active = (err > tol) & (ev.q_i + ev.q_o + ev.q_f >= floor) & ~frozen
+        return w, ev, not active.any(), frozen, locked, max_iterations
+
+    def active_set_direction(self, rs: RollerSet, u, w, a, r):
+        """
+        Roller Newton step whose contact model is the contact set after the step.
+
+        Slices (and the rib) that the step separates are modelled as unloaded; those it
+        brings into contact get the secant stiffness at the predicted approach; the step is
+        solved again until the predicted set repeats (at most ACTIVE_SET_SOLVES solves). Used
+        for rollers on which the tangent step found no descent.
+        """
+        cm = self.contact
+        approach, d_f = cm.approaches(rs, u - w, w)
+        q, k, q_f, k_f = cm.contact_law(approach, d_f)
+        touching, touching_f = approach > 0.0, d_f > 0.0
+        active, active_f = touching, touching_f
+        step = -solve_batched(a, r)
+        for _ in range(ACTIVE_SET_SOLVES):
+            w_new = w + step
+            predicted, predicted_f = cm.approaches(rs, u - w_new, w_new)
+            new_active, new_active_f = predicted > 0.0, predicted_f > 0.0
+            if np.array_equal(new_active, active) and np.array_equal(new_active_f, active_f):
+                break
+            active, active_f = new_active, new_active_f
+            closing = active & ~touching
+            k_m = np.where(active, k, 0.0)
+            k_m[closing] = cm.cdl * np.cbrt(np.cbrt(predicted[closing]))   # secant
+            q_m = np.where(touching, q, k_m * approach) * active
+            closing_f = active_f & ~touching_f
+            kf_m = np.where(active_f, k_f, 0.0)
+            kf_m[closing_f] = self.geometry.c_f * np.sqrt(predicted_f[closing_f])
+            qf_m = np.where(touching_f, q_f, kf_m * d_f) * active_f
+            model = cm.assemble(rs, w, q_m, k_m, qf_m, kf_m)
+            step = -solve_batched(model.a, model.r)
+        return limit_roller_step(step, 1.0)[0]
+
+
+def _rest_pose(g: Geometry):
+    """
+    Linear map u -> w of the rest pose (see :meth:`RollerSolver.rest_pose`): w = M u + m0.
+
+    Three conditions per roller: rib approach 0, equal mid-slice approaches at both raceways,
+    tilt half the ring's.
+    """
+    a_i, a_o = raceway_normals(g)
+    e3 = np.zeros((g.n_total, 3))
+    e3[:, 2] = 1.0
+    lhs = np.stack([g.b_f, a_i + a_o, e3], axis=1)               # (n, 3, 3)
+    rhs_u = np.stack([g.b_f, a_i, 0.5 * e3], axis=1)              # rows act on u = T delta
+    lhs_inv = np.linalg.inv(lhs)
+    pose_map = lhs_inv @ rhs_u                                    # (n, 3, 3)
+    offset = lhs_inv @ np.array([-g.flange_gap, 0.0, 0.0])        # (n, 3)
+    return pose_map, offset
+
+
+def _flange_ratio(g: Geometry):
+    """Q_f / Q_o of a balanced roller from rows 1-2 of S-12, (n,)."""
+    lhs = np.stack([g.n_i + g.mu * g.f_i[:, :2], g.b_f[:, :2]], axis=2)   # columns Q_i, Q_f
+    rhs = g.n_o - g.mu * g.f_o[:, :2]
+    return np.linalg.solve(lhs, rhs[:, :, None])[:, 1, 0]
+
+
+def roller_step(a, r, locked, trust):
+    """
+    Newton step -A^-1 R of each roller (n, 3), limited to trust times the roller step limits.
+
+    Rollers in ``locked`` keep their tilt: their step solves the translational 2x2 block.
+    Returns (step, limited).
+    """
+    step = -solve_batched(a, r)
+    if locked.any():
+        step[locked, :2] = -solve_batched(a[locked, :2, :2], r[locked, :2])
+        step[locked, 2] = 0.0
+    return limit_roller_step(step, trust)
+
+
+def limit_roller_step(step, trust):
+    """Scale each roller step (n, 3) to trust times the roller step limits: (step, cut)."""
+    limit = trust * np.minimum(
+        ROLLER_STEP_MM / np.maximum(np.abs(step[:, :2]).max(axis=1), 1e-300),
+        ROLLER_STEP_RAD / np.maximum(np.abs(step[:, 2]), 1e-300))
+    return step * np.minimum(limit, 1.0)[:, None], limit < 1.0
+
+
+def clip_to_ring(du, dw, min_reach, half_length=None):
+    """
+    Scale each roller's predicted step dw (n, 3) to at most the ring's own motion du there.
+
+    A roller touching one raceway only (or just entering contact) has a nearly singular A:
+    only the regularisation resists, and its predictor would throw it far off. Translations
+    are limited to max(|du_translation|, ``min_reach``) [mm]; with ``half_length`` [mm] the
+    tilt is limited too, to max(|du_rot|, reach / half_length).
+    """
+    a_u, a_w = np.abs(du), np.abs(dw)
+    reach = np.maximum(np.maximum(a_u[:, 0], a_u[:, 1]), min_reach)
+    excess = np.maximum(a_w[:, 0], a_w[:, 1]) / reach   # > 1 where the roller goes too far
+    if half_length is not None:
+        excess = np.maximum(excess, a_w[:, 2] / np.maximum(a_u[:, 2], reach / half_length))
+    if np.maximum.reduce(excess) <= 1.0:
+        return dw                                    # the usual case: nothing to clip
+    return dw / np.maximum(excess, 1.0)[:, None]
