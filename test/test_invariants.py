@@ -16,6 +16,7 @@
 
 import dataclasses
 
+from conftest import case_a
 import numpy as np
 import pytest
 
@@ -158,3 +159,32 @@ def test_warm_stream_keeps_the_outer_ring_balance(paper_model):
         state = r.state
         f_ref = max(np.linalg.norm(case.loads[:3]), 1e3)
         assert np.max(np.abs((r.outer_ring_reaction - r.load) * scale)) <= 1e-5 * f_ref
+
+
+@pytest.mark.parametrize('tolerance', [1e-12, 1e-9, 1e-4])
+def test_the_tolerance_bounds_the_reported_residual(paper_model, tolerance):
+    # SolverOptions.tolerance once had no effect on the fast path (a literal 1e-7 there), so
+    # tolerance=1e-12 returned "converged" at a residual of 6.4e-9. Cold and warm both.
+    from tdirb_ros.core import SolverOptions, SolveStatus
+    options = SolverOptions(tolerance=tolerance)
+    cold = paper_model.solve(case_a(350e3), options=options)
+    warm = paper_model.solve(case_a(360e3), start=cold.state, options=options)
+    for r in (cold, warm):
+        assert r.status is SolveStatus.CONVERGED, r.status
+        assert r.residual < tolerance
+
+
+def test_a_looser_tolerance_does_less_work(paper_model):
+    from tdirb_ros.core import SolverOptions
+    tight = paper_model.solve(case_a(350e3), options=SolverOptions(tolerance=1e-12))
+    loose = paper_model.solve(case_a(350e3), options=SolverOptions(tolerance=1e-3))
+    assert loose.converged and loose.evaluations < tight.evaluations
+
+
+def test_status_words_and_messages():
+    from tdirb_ros.core import SolveStatus
+    assert {s for s in SolveStatus if s.converged} == {SolveStatus.CONVERGED,
+                                                       SolveStatus.CONVERGED_STALLED}
+    for status in SolveStatus:
+        assert f'{status}' == status.value            # the JSON / diagnostics word
+        assert status.message.startswith('converged' if status.converged else 'not converged')
