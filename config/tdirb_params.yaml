@@ -10,8 +10,8 @@
     max_pairing_wait: 0.1         # s, longest a wrench waits for its misalignment
     input_timeout: 2.0            # s, no wrench for this long -> STALE
     non_contact_warn_deg: 225.0   # deg, WARN above this non-contact arc
-    pressure_warn_pa: 1.5e9       # Pa, WARN (our choice; set the supplier's limit)
-    pressure_error_pa: 4.0e9      # Pa, ERROR (ISO 76 static limit, roller bearings)
+    pressure_warn_pa: 1.5e+9      # Pa, WARN (our choice; set the supplier's limit)
+    pressure_error_pa: 4.0e+9     # Pa, ERROR (ISO 76 static limit, roller bearings)
     max_solve_time: 0.05          # s per message
     max_iterations: 60
     max_backlog: 32               # wrenches solved in order after falling behind (1 = newest only)

@@ -32,7 +32,6 @@ import sys
 import time
 from typing import Callable, Optional
 
-import numpy as np
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
 from rosbags.interfaces import QosTime
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
@@ -41,14 +40,23 @@ from rosbags.typesys import get_typestore, Stores
 
 from .core import BearingModel
 from .messages import misalignment_sample, wrench_sample, WrenchSample
-from .monitor import (ARRAY_TOPICS, DIAGNOSTICS_TOPIC, MonitorCore, MonitorSettings, Outcome,
-                      Pairer, roller_arrays)
+from .monitor import MonitorCore
+from .outputs import (array_message, ARRAY_TOPICS, diagnostics_message, DIAGNOSTICS_TOPIC,
+                      MessageTypes, roller_arrays)
+from .pairing import Pairer
+from .settings import MonitorSettings
 
 WRENCH_TYPE = 'geometry_msgs/msg/WrenchStamped'
 MISALIGNMENT_TYPE = 'geometry_msgs/msg/Vector3Stamped'
 ARRAY_TYPE = 'std_msgs/msg/Float64MultiArray'
 DIAGNOSTICS_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+_T = TYPESTORE.types
+ROSBAGS_TYPES = MessageTypes(
+    _T[ARRAY_TYPE], _T['std_msgs/msg/MultiArrayLayout'], _T['std_msgs/msg/MultiArrayDimension'],
+    _T[DIAGNOSTICS_TYPE], _T['diagnostic_msgs/msg/DiagnosticStatus'],
+    _T['diagnostic_msgs/msg/KeyValue'], _T['std_msgs/msg/Header'],
+    _T['builtin_interfaces/msg/Time'], level=int, data=lambda flat: flat)
 _INFINITE = QosTime(sec=0x7FFFFFFF, nsec=0xFFFFFFFF)   # rosbag2's "infinite" duration
 # The node's output QoS (reliable, keep last 10), recorded with the output connections.
 OUTPUT_QOS = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE,
@@ -88,28 +96,6 @@ def output_topic(namespace: str, name: str) -> str:
         return name
     ns = namespace.strip('/')
     return f'/{ns}/{name}' if ns else f'/{name}'
-
-
-def _array_msg(values: np.ndarray, layout):
-    t = TYPESTORE.types
-    dims = [t['std_msgs/msg/MultiArrayDimension'](label=label, size=size, stride=stride)
-            for label, size, stride in layout]
-    return t[ARRAY_TYPE](layout=t['std_msgs/msg/MultiArrayLayout'](dim=dims, data_offset=0),
-                         data=np.ascontiguousarray(values, dtype=np.float64).ravel())
-
-
-def _diagnostics_msg(outcome: Outcome):
-    t = TYPESTORE.types
-    stamp = outcome.wrench.stamp_ns
-    header = t['std_msgs/msg/Header'](
-        stamp=t['builtin_interfaces/msg/Time'](sec=stamp // 1_000_000_000,
-                                               nanosec=stamp % 1_000_000_000),
-        frame_id=outcome.wrench.frame_id)
-    statuses = [t['diagnostic_msgs/msg/DiagnosticStatus'](
-        level=s.level, name=s.name, message=s.message, hardware_id=s.hardware_id,
-        values=[t['diagnostic_msgs/msg/KeyValue'](key=k, value=v) for k, v in s.values])
-        for s in outcome.statuses]
-    return t[DIAGNOSTICS_TYPE](header=header, status=statuses)
 
 
 def replay(input_bag: Path, output_bag: Path, model: BearingModel,
@@ -220,13 +206,14 @@ def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_to
                 arrays, layout = roller_arrays(outcome.result)
                 for name, values in arrays.items():
                     writer.write(outputs[name], t_log, TYPESTORE.serialize_cdr(
-                        _array_msg(values, layout), ARRAY_TYPE))
+                        array_message(ROSBAGS_TYPES, values, layout), ARRAY_TYPE))
                 summary.solved += outcome.result.converged
                 summary.failed += not outcome.result.converged
             else:
                 summary.failed += 1
-            writer.write(diag, t_log, TYPESTORE.serialize_cdr(_diagnostics_msg(outcome),
-                                                              DIAGNOSTICS_TYPE))
+            message = diagnostics_message(ROSBAGS_TYPES, outcome.statuses,
+                                          wrench.stamp_ns, wrench.frame_id)
+            writer.write(diag, t_log, TYPESTORE.serialize_cdr(message, DIAGNOSTICS_TYPE))
 
     messages = reader.messages()
     while True:
@@ -242,6 +229,7 @@ def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_to
         now_s = t_log * 1e-9           # the bag's clock stands in for wall time
         if conn.topic == wrench_topic:
             summary.read += 1
+            core.received += 1
             try:
                 sample = wrench_sample(TYPESTORE.deserialize_cdr(raw, conn.msgtype))
             except (SerdeError, ValueError, AssertionError, IndexError, KeyError) as err:

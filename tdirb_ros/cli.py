@@ -36,7 +36,7 @@ from .bagtools import make_bundled_bags
 from .core import (BearingModel, ConfigError, InputError, load_config, LoadCase,
                    parse_overrides, SolveResult, SolverOptions)
 from .core.newton import FAST_ITERATIONS
-from .monitor import MonitorSettings
+from .settings import MONITOR_PARAMETERS, monitor_settings, MonitorSettings
 
 EXIT_OK, EXIT_NOT_CONVERGED, EXIT_BAD_INPUT = 0, 1, 2
 CASE_COLUMNS = ('fx', 'fy', 'fz', 'mx', 'my', 'tilt_x', 'tilt_y')
@@ -180,27 +180,27 @@ def _add_load_options(p: argparse.ArgumentParser) -> None:
                    help='prescribed tilt about y [rad] (My becomes a reaction)')
 
 
-def _add_monitor_options(p: argparse.ArgumentParser, max_solve_time: float) -> None:
-    d = MonitorSettings()
-    p.add_argument('--tilt-source', choices=('auto', 'misalignment', 'wrench'),
-                   default=d.tilt_source,
-                   help='auto: a misalignment within --sync-tolerance prescribes the tilts, '
-                        'else tilts free (default); misalignment: always; wrench: never')
-    p.add_argument('--sync-tolerance', type=_finite_float, default=d.sync_tolerance,
-                   metavar='S', help='pairing window [s] (default %(default)s)')
-    p.add_argument('--misalignment-timeout', type=_finite_float,
-                   default=d.misalignment_timeout, metavar='S',
-                   help='misalignment older than this is stale [s] (default %(default)s)')
-    p.add_argument('--max-solve-time', type=_finite_float, default=max_solve_time,
-                   metavar='S', help='time budget of one solve [s] (default %(default)s)')
+def _add_monitor_options(p: argparse.ArgumentParser, **defaults) -> None:
+    """One option per monitor parameter (max_iterations is a model option here)."""
+    for param in MONITOR_PARAMETERS:
+        if param.name == 'max_iterations':
+            continue
+        default = defaults.get(param.name, param.default)
+        kwargs = {'choices': param.choices} if param.choices else {
+            'type': {float: _finite_float, int: int, str: str}[param.kind],
+            'metavar': param.unit.upper() or param.kind.__name__.upper()}
+        p.add_argument('--' + param.name.replace('_', '-'), default=default,
+                       help=f'{param.describe()} (default: {_shown(default)})'.replace('%', '%%'),
+                       **kwargs)
+
+
+def _shown(value) -> str:
+    return f'{value:g}' if isinstance(value, float) else repr(value)
 
 
 def _monitor_settings(args) -> MonitorSettings:
     try:
-        return MonitorSettings(tilt_source=args.tilt_source, sync_tolerance=args.sync_tolerance,
-                               misalignment_timeout=args.misalignment_timeout,
-                               max_solve_time=args.max_solve_time,
-                               max_iterations=args.max_iterations)
+        return monitor_settings(vars(args))
     except ValueError as err:
         raise UsageError(str(err)) from err
 

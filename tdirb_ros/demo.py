@@ -30,7 +30,7 @@ import sys
 import time
 
 from .core import BearingModel, LoadCase
-from .monitor import LEVEL_NAMES as LEVELS
+from .health import LEVEL_NAMES as LEVELS
 
 ROOT = Path(__file__).resolve().parents[1]
 # Paper (seed-paper.md, section 3.1 text): row-1 / row-2 raceway load and flange load at psi = 0.

@@ -19,11 +19,14 @@ Shaft wrench + misalignment in; per-roller loads, contact pressure, a load-zone 
 and diagnostics out.
 
 A wrench callback first drains what else is already waiting on its subscription (a backlog
-built up during a long solve), then solves the newest decided wrench; the older ones are counted
-as dropped, so the node never works through an unbounded queue. A 10 ms timer, running only
-while a wrench waits for its misalignment, serves those; a 1 Hz timer reports STALE when no
-wrench came within ``input_timeout``. Pairing, tilt policy, solving and the diagnostics content
-are :mod:`tdirb_ros.monitor`, shared with the replay.
+built up during a long solve), then solves the newest ``max_backlog`` decided wrenches in stamp
+order, each warm-started from the one before; older ones are counted as dropped, so the node
+catches up after a slow solve and never works through an unbounded queue. A 10 ms timer,
+running only while a wrench waits for its misalignment, serves those; a 1 Hz timer reports
+STALE when no wrench came within ``input_timeout``. Parameters are declared from
+:data:`tdirb_ros.settings.PARAMETERS`; pairing, tilt policy, solving, the diagnostics content
+and the message layouts are shared with the replay (:mod:`~tdirb_ros.pairing`,
+:mod:`~tdirb_ros.monitor`, :mod:`~tdirb_ros.health`, :mod:`~tdirb_ros.outputs`).
 """
 
 from __future__ import annotations
@@ -32,11 +35,11 @@ import array
 import math
 import sys
 import time
-from typing import List, Optional
+from typing import Optional
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
 import rclpy
@@ -45,14 +48,18 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout
 from visualization_msgs.msg import Marker, MarkerArray
 
 from .core import BearingModel, ConfigError, load_config, parse_overrides
 from .core.config import PRESET_PATH
+from .health import stale_statuses
 from .messages import misalignment_sample, wrench_sample
-from .monitor import (ARRAY_TOPICS, DIAGNOSTICS_TOPIC, MonitorCore, MonitorSettings, Outcome,
-                      Pairer, roller_arrays, STALE, Status, TILT_SOURCES)
+from .monitor import MonitorCore, Outcome
+from .outputs import (array_message, ARRAY_TOPICS, diagnostics_message, DIAGNOSTICS_TOPIC,
+                      MessageTypes, roller_arrays, slice_arrays, SLICE_TOPICS)
+from .pairing import Pairer
+from .settings import BY_NAME, monitor_settings, MonitorSettings, PARAMETERS
 
 RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST)
@@ -67,25 +74,24 @@ PUBLISH_ORDER = ('roller_loads/outer',) + tuple(t for t in ARRAY_TOPICS
 PAIRING_PERIOD = 0.01         # s: how often wrenches waiting for a misalignment are looked at
 MAX_DRAIN = 1000              # messages taken from a subscription queue at once
 STALE_PERIOD = 1.0            # s: how often input staleness is checked
+RCLPY_TYPES = MessageTypes(
+    Float64MultiArray, MultiArrayLayout, MultiArrayDimension, DiagnosticArray,
+    DiagnosticStatus, KeyValue, Header, Time, level=lambda level: bytes([level]),
+    data=lambda flat: array.array('d', flat))
 
-# name: (default, description with unit, range or None)
-FLOAT_PARAMETERS = {
-    'sync_tolerance': (0.025, 'pairing window for wrench and misalignment stamps [s]',
-                       (0.0, 10.0)),
-    'misalignment_timeout': (0.5, 'a misalignment older than this is stale (WARN) [s]',
-                             (0.0, 3600.0)),
-    'max_pairing_wait': (0.1, 'longest a wrench waits for a misalignment sample [s]',
-                         (0.0, 10.0)),
-    'input_timeout': (2.0, 'no wrench for this long: diagnostics go STALE [s]', (0.1, 3600.0)),
-    'non_contact_warn_deg': (225.0, 'WARN above this non-contact arc per row [deg]',
-                             (0.0, 360.0)),
-    'pressure_warn_pa': (1.5e9, 'WARN above this max contact pressure [Pa] (our choice, set '
-                         "the supplier's limit)", (0.0, 1e11)),
-    'pressure_error_pa': (4.0e9, 'ERROR above this max contact pressure [Pa] (ISO 76 static '
-                          'limit for roller bearings)', (0.0, 1e11)),
-    'max_solve_time': (0.05, 'time budget of one solve [s]', (0.001, 60.0)),
-    'marker_rate': (5.0, 'load_zone MarkerArray rate [Hz] (0 = off)', (0.0, 100.0)),
-}
+
+def parameter_descriptor(p) -> ParameterDescriptor:
+    """Return the ROS descriptor of one :class:`tdirb_ros.settings.Parameter`."""
+    extra = {}
+    if p.kind is float:
+        extra['floating_point_range'] = [FloatingPointRange(
+            from_value=float(p.bounds[0]), to_value=float(p.bounds[1]), step=0.0)]
+    elif p.kind is int:
+        extra['integer_range'] = [IntegerRange(from_value=int(p.bounds[0]),
+                                               to_value=int(p.bounds[1]), step=1)]
+    elif p.kind is list:
+        extra['type'] = ParameterType.PARAMETER_STRING_ARRAY
+    return ParameterDescriptor(description=p.describe(), read_only=p.read_only, **extra)
 
 
 class BearingMonitorNode(Node):
@@ -104,8 +110,6 @@ class BearingMonitorNode(Node):
         self.settings = self._settings_from(self._current())
         self.core = MonitorCore(self.model, self.settings)
         self.pairer = Pairer(self.settings)
-        self.received = 0
-        self.dropped = 0
         self.last_wrench_wall: Optional[float] = None
         self.last_marker_wall = 0.0
         self.markers: Optional[MarkerArray] = None   # built on first use, then recoloured
@@ -118,9 +122,8 @@ class BearingMonitorNode(Node):
                            for name in ARRAY_TOPICS}
         self.pub_slices = {}
         if self.get_parameter('publish_slice_loads').value:
-            self.pub_slices = {name: self.create_publisher(Float64MultiArray,
-                                                           f'slice_loads/{name}', RELIABLE_10)
-                               for name in ('inner', 'outer')}
+            self.pub_slices = {name: self.create_publisher(Float64MultiArray, name, RELIABLE_10)
+                               for name in SLICE_TOPICS}
         self.pub_markers = self.create_publisher(MarkerArray, 'load_zone', RELIABLE_10)
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, RELIABLE_10)
         self.sub_wrench = self.create_subscription(
@@ -140,59 +143,23 @@ class BearingMonitorNode(Node):
 
     # ---------------------------------------------------------------- parameters
     def _declare_parameters(self) -> None:
-        ro = {'read_only': True}
-        self.declare_parameter('bearing_config', '', ParameterDescriptor(
-            description='bearing YAML (SI keys); empty = the shipped paper preset', **ro))
-        self.declare_parameter('model_overrides', [''], ParameterDescriptor(
-            type=ParameterType.PARAMETER_STRING_ARRAY,
-            description="bearing keys overridden as 'KEY=VALUE' (SI)", **ro))
-        self.declare_parameter('tilt_source', 'auto', ParameterDescriptor(
-            description='auto | misalignment | wrench: where the tilts come from'))
-        for name, (default, text, rng) in FLOAT_PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=text, floating_point_range=[FloatingPointRange(
-                    from_value=rng[0], to_value=rng[1], step=0.0)]))
-        self.declare_parameter('max_iterations', 60, ParameterDescriptor(
-            description='outer Newton iterations of one solve', integer_range=[IntegerRange(
-                from_value=1, to_value=1000, step=1)]))
-        self.declare_parameter('max_backlog', 32, ParameterDescriptor(
-            description='wrenches solved in order when the node falls behind; older ones are '
-            'dropped (1 = solve only the newest)', integer_range=[IntegerRange(
-                from_value=1, to_value=1000, step=1)]))
-        self.declare_parameter('frame_id', '', ParameterDescriptor(
-            description="expected header.frame_id of the inputs ('' = any)"))
-        self.declare_parameter('hardware_id', 'tdirb', ParameterDescriptor(
-            description='hardware_id of the diagnostics'))
-        self.declare_parameter('marker_frame', 'bearing', ParameterDescriptor(
-            description='frame_id of the load_zone markers'))
-        self.declare_parameter('publish_slice_loads', False, ParameterDescriptor(
-            description='also publish slice_loads/inner|outer (row x roller x slice) [N]', **ro))
+        for p in PARAMETERS:
+            self.declare_parameter(p.name, p.default, parameter_descriptor(p))
 
     def _current(self):
-        names = ['tilt_source', 'frame_id', 'hardware_id', 'max_iterations',
-                 *FLOAT_PARAMETERS]
-        return {n: self.get_parameter(n).value for n in names}
+        return {p.name: self.get_parameter(p.name).value for p in PARAMETERS}
 
     def _settings_from(self, values) -> MonitorSettings:
-        return MonitorSettings(
-            tilt_source=values['tilt_source'], sync_tolerance=values['sync_tolerance'],
-            misalignment_timeout=values['misalignment_timeout'],
-            max_pairing_wait=values['max_pairing_wait'],
-            non_contact_warn_deg=values['non_contact_warn_deg'],
-            pressure_warn_pa=values['pressure_warn_pa'],
-            pressure_error_pa=values['pressure_error_pa'],
-            max_solve_time=values['max_solve_time'], max_iterations=values['max_iterations'],
-            frame_id=values['frame_id'], hardware_id=values['hardware_id'],
-            name=self.get_name())
+        return monitor_settings(values, name=self.get_name())
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         values = self._current()
         for p in params:
             if p.name in values:
                 values[p.name] = p.value
-        if values['tilt_source'] not in TILT_SOURCES:
-            return SetParametersResult(successful=False, reason=f'tilt_source must be one of '
-                                       f'{", ".join(TILT_SOURCES)}')
+                problem = BY_NAME[p.name].problem(p.value)
+                if problem and BY_NAME[p.name].kind is not list:
+                    return SetParametersResult(successful=False, reason=problem)
         try:
             settings = self._settings_from(values)
         except ValueError as err:
@@ -215,12 +182,10 @@ class BearingMonitorNode(Node):
             self._solve_ready()
 
     def _enqueue_wrench(self, msg: WrenchStamped) -> None:
-        self.received += 1
+        self.core.received += 1
         self.last_wrench_wall = time.monotonic()
         self.stale_reported = False
-        before = self.pairer.dropped
-        self.pairer.add_wrench(wrench_sample(msg), time.monotonic())
-        self.dropped += self.pairer.dropped - before
+        self.core.dropped += self.pairer.add_wrench(wrench_sample(msg), time.monotonic())
 
     def _add_misalignment(self, msg: Vector3Stamped) -> None:
         sample = misalignment_sample(msg)
@@ -241,7 +206,7 @@ class BearingMonitorNode(Node):
             # before (a node that fell behind after a slow solve catches up); older ones are
             # dropped (counted) - the backlog never grows without bound.
             keep = self.get_parameter('max_backlog').value
-            self.dropped += max(0, len(decided) - keep)
+            self.core.dropped += max(0, len(decided) - keep)
             for wrench, misalignment in decided[-keep:]:
                 self._solve_one(wrench, misalignment)
         except Exception as err:        # a callback must never kill the node
@@ -275,20 +240,15 @@ class BearingMonitorNode(Node):
             for name in PUBLISH_ORDER:
                 publisher = self.pub_arrays[name]
                 if publisher.get_subscription_count():      # nobody listening: skip it
-                    publisher.publish(_array_msg(arrays[name], layout))
+                    publisher.publish(array_message(RCLPY_TYPES, arrays[name], layout))
             if self.pub_slices:
-                z, n_s = result.slice_inner.shape[1:]
-                slice_layout = [('row', 2, 2 * z * n_s), ('roller', z, z * n_s),
-                                ('slice', n_s, n_s)]
-                self.pub_slices['inner'].publish(_array_msg(result.slice_inner, slice_layout))
-                self.pub_slices['outer'].publish(_array_msg(result.slice_outer, slice_layout))
+                arrays, layout = slice_arrays(result)
+                for name, values in arrays.items():
+                    self.pub_slices[name].publish(array_message(RCLPY_TYPES, values, layout))
             self._maybe_markers(result)
-        for status in outcome.statuses:
-            if status.name.endswith(': solver'):
-                status.values.append(('Dropped', str(self.dropped)))
-                status.values.append(('Received', str(self.received)))
-        self.pub_diag.publish(_diagnostics_msg(outcome.statuses, outcome.wrench.stamp_ns,
-                                               outcome.wrench.frame_id))
+        self.pub_diag.publish(diagnostics_message(RCLPY_TYPES, outcome.statuses,
+                                                  outcome.wrench.stamp_ns,
+                                                  outcome.wrench.frame_id))
 
     def _maybe_markers(self, result) -> None:
         rate = self.get_parameter('marker_rate').value
@@ -340,15 +300,11 @@ class BearingMonitorNode(Node):
         if (idle is not None and idle < timeout) or self.stale_reported:
             return
         self.stale_reported = idle is not None
-        s = self.settings
         text = ('no wrench received yet' if idle is None
                 else f'no wrench for {idle:.1f} s (input_timeout {timeout:g} s)')
-        statuses = [Status(STALE, f'{s.name}: row {k}', text, s.hardware_id) for k in (1, 2)]
-        statuses.append(Status(STALE, f'{s.name}: solver', text, s.hardware_id, [
-            ('Solved', str(self.core.solved)), ('Failed', str(self.core.failed)),
-            ('Dropped', str(self.dropped)), ('Received', str(self.received))]))
-        self.pub_diag.publish(_diagnostics_msg(statuses, self.get_clock().now().nanoseconds,
-                                               ''))
+        statuses = stale_statuses(text, self.core.counts(), self.settings)
+        self.pub_diag.publish(diagnostics_message(
+            RCLPY_TYPES, statuses, self.get_clock().now().nanoseconds, ''))
 
 
 def _drain(subscription):
@@ -365,27 +321,6 @@ def _drain(subscription):
     except (AttributeError, TypeError):       # an rclpy without this call: no draining
         pass
     return out
-
-
-def _array_msg(values: np.ndarray, layout) -> Float64MultiArray:
-    msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label=label, size=size, stride=stride)
-                      for label, size, stride in layout]
-    msg.layout.data_offset = 0
-    msg.data = array.array('d', np.ascontiguousarray(values, dtype=np.float64).ravel())
-    return msg
-
-
-def _diagnostics_msg(statuses: List[Status], stamp_ns: int, frame_id: str) -> DiagnosticArray:
-    msg = DiagnosticArray()
-    msg.header.stamp.sec = stamp_ns // 1_000_000_000
-    msg.header.stamp.nanosec = stamp_ns % 1_000_000_000
-    msg.header.frame_id = frame_id
-    for s in statuses:
-        msg.status.append(DiagnosticStatus(
-            level=bytes([s.level]), name=s.name, message=s.message, hardware_id=s.hardware_id,
-            values=[KeyValue(key=k, value=v) for k, v in s.values]))
-    return msg
 
 
 def main(args=None) -> int:

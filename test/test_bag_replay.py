@@ -30,7 +30,7 @@ from tdirb_ros.bagtools import (misalignment_msg, MISALIGNMENT_OFFSET_NS, Sample
                                 TRANSPORT_DELAY_NS, write_bag)
 from tdirb_ros.cli import main
 from tdirb_ros.core import LoadCase
-from tdirb_ros.monitor import MonitorSettings
+from tdirb_ros.settings import MonitorSettings
 
 PERIOD_NS = 50_000_000          # 20 Hz
 
@@ -75,6 +75,10 @@ def test_replay_outputs_match_the_core(tmp_path, paper_model, storage):
         assert [st.name for st in diag.status] == ['bearing_monitor: row 1',
                                                    'bearing_monitor: row 2',
                                                    'bearing_monitor: solver']
+    # The counts the node reports, as of each wrench (nothing is dropped offline).
+    counts = [{kv.key: kv.value for kv in d.status[2].values} for _, d in topics['/diagnostics']]
+    assert [(c['Received'], c['Solved'], c['Dropped']) for c in counts] == [
+        (str(k), str(k), '0') for k in range(1, 7)]
     state = None
     for (_, msg), s in zip(topics['/roller_loads/outer'], samples):
         assert [(d.label, d.size, d.stride) for d in msg.layout.dim] == [('row', 2, 80),
@@ -127,7 +131,7 @@ def test_stale_misalignment_is_not_used(tmp_path, paper_model):
 
 def test_the_nearest_misalignment_is_the_nearest_in_stamp():
     from tdirb_ros.messages import MisalignmentSample
-    from tdirb_ros.monitor import Pairer
+    from tdirb_ros.pairing import Pairer
     rng = np.random.default_rng(11)
     for _ in range(300):
         pairer = Pairer(MonitorSettings())
@@ -261,6 +265,7 @@ def test_empty_wrong_type_and_missing_topic_are_refused(tmp_path, paper_model):
 def test_overwrite_is_refused_unless_asked(tmp_path, paper_model):
     bag = tmp_path / 'in'
     write_bag(bag, _samples(2))
+    written = {f.name: f.read_bytes() for f in bag.iterdir()}
     out = tmp_path / 'out'
     replay(bag, out, paper_model)
     stamp = (out / 'metadata.yaml').stat().st_mtime_ns
@@ -271,8 +276,8 @@ def test_overwrite_is_refused_unless_asked(tmp_path, paper_model):
     topics = _read(out)
     assert '/turbine7/roller_loads/outer' in topics and '/diagnostics' in topics
     assert not list(tmp_path.glob('.out*'))
-    before = (bag / 'metadata.yaml').read_bytes()
-    assert (bag / 'metadata.yaml').read_bytes() == before          # input never modified
+    # The input is never modified: every file as written, after three replays of it.
+    assert {f.name: f.read_bytes() for f in bag.iterdir()} == written
 
 
 def test_cli_replay_summary_and_exit_codes(tmp_path, capsys):

@@ -287,16 +287,16 @@ def test_burst_every_message_is_accounted_for(ros):
     quiet = {'t': time.monotonic(), 'n': -1}
 
     def settled():
-        total = node.core.solved + node.core.failed + node.dropped
+        total = node.core.solved + node.core.failed + node.core.dropped
         if total != quiet['n']:
             quiet['t'], quiet['n'] = time.monotonic(), total
-        return node.received > 0 and total == node.received and not node.pairer.pending \
+        return node.core.received > 0 and total == node.core.received and not node.pairer.pending \
             and time.monotonic() - quiet['t'] > 0.5
     assert spin_until(executor, settled, 60.0)
     # What DDS delivered (at least its queue depth, 100) is all accounted for.
-    assert node.received >= 100
-    assert node.core.solved + node.core.failed + node.dropped == node.received, (
-        node.received, node.core.solved, node.core.failed, node.dropped)
+    assert node.core.received >= 100
+    assert node.core.solved + node.core.failed + node.core.dropped == node.core.received, (
+        node.core.received, node.core.solved, node.core.failed, node.core.dropped)
     # Every solved or failed message produced one diagnostics message.
     assert spin_until(executor, lambda: len(ours(probe, 'bearing_monitor')) ==
                       node.core.solved + node.core.failed, 5.0)
@@ -316,7 +316,7 @@ def test_backlog_solves_the_newest_and_counts_the_rest_as_dropped(ros):
     _queue_wrenches(node, 400e3 + 100.0 * np.arange(200))    # before it can solve one
     assert len(node.pairer.pending) == 64        # bounded queue: 136 dropped on arrival
     node._solve_ready()                          # one solve: the newest of the decided
-    assert (node.core.solved, node.dropped, node.received) == (1, 199, 200)
+    assert (node.core.solved, node.core.dropped, node.core.received) == (1, 199, 200)
     assert spin_until(executor, lambda: probe.outer)
     assert np.array(probe.outer[0].data).max() > 0.0
 
@@ -325,7 +325,7 @@ def test_a_short_backlog_is_solved_in_order(ros):
     executor, node, probe = ros(tilt_source='wrench', max_backlog=5)
     _queue_wrenches(node, 400e3 + 10e3 * np.arange(8))       # before it can solve one
     node._solve_ready()              # the newest 5 in stamp order, the oldest 3 dropped
-    assert (node.core.solved, node.dropped, node.received) == (5, 3, 8)
+    assert (node.core.solved, node.core.dropped, node.core.received) == (5, 3, 8)
     assert spin_until(executor, lambda: len(probe.outer) == 5)
     # In order: the total outer-ring load grows with Fz from one message to the next.
     totals = [sum(m.data) for m in probe.outer]
@@ -345,7 +345,8 @@ def test_an_exception_in_one_solve_of_a_backlog_costs_that_wrench_only(ros, monk
     monkeypatch.setattr(node.core, 'process', second_fails)
     _queue_wrenches(node, 400e3 + 10e3 * np.arange(5))
     node._solve_ready()
-    assert (node.core.solved, node.core.failed, node.dropped, node.received) == (4, 1, 0, 5)
+    core = node.core
+    assert (core.solved, core.failed, core.dropped, core.received) == (4, 1, 0, 5)
 
 
 def test_an_exception_in_a_callback_does_not_kill_the_node(ros, monkeypatch):

@@ -1,0 +1,123 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+What the diagnostics say: one status per row and one for the solver, with their levels.
+
+Plain data (no ROS): the node and the replay turn these into diagnostic_msgs through
+:mod:`tdirb_ros.outputs`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+from typing import List, Optional, Sequence, Tuple
+
+from .core import SolveResult
+from .messages import WrenchSample
+
+OK, WARN, ERROR, STALE = 0, 1, 2, 3          # diagnostic_msgs/DiagnosticStatus levels
+LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR', STALE: 'STALE'}
+
+
+@dataclass
+class Status:
+    """One diagnostic status as plain data (level, name, message, hardware id, key/values)."""
+
+    level: int
+    name: str
+    message: str
+    hardware_id: str
+    values: List[Tuple[str, str]] = field(default_factory=list)
+
+
+def row_statuses(result: SolveResult, settings) -> List[Status]:
+    """One status per row: peak load and where, pressure, load zone, rib (with levels)."""
+    out = []
+    for row in result.rows:
+        arc_deg = math.degrees(row.non_contact_arc)
+        p = row.max_pressure
+        values = [
+            ('Max contact load (N)', f'{row.max_load:.0f}'),
+            ('Max contact load azimuth (deg)', f'{math.degrees(row.max_load_azimuth):.1f}'),
+            ('Max contact pressure (MPa)', f'{p / 1e6:.0f}'),
+            ('Loaded rollers', str(row.loaded_rollers)),
+            ('Non-contact rollers', ' '.join(str(j) for j in row.non_contact_rollers)),
+            ('Non-contact arc (deg)', f'{arc_deg:.1f}'),
+            ('Max flange load (N)', f'{row.max_flange_load:.0f}'),
+        ]
+        name = f'{settings.name}: row {row.row}'
+        if not result.converged:
+            level, msg = ERROR, 'solver did not converge; values are not an equilibrium'
+        elif p > settings.pressure_error_pa:
+            level, msg = ERROR, (f'contact pressure {p / 1e6:.0f} MPa above '
+                                 f'{settings.pressure_error_pa / 1e6:.0f} MPa')
+        elif p > settings.pressure_warn_pa:
+            level, msg = WARN, (f'contact pressure {p / 1e6:.0f} MPa above '
+                                f'{settings.pressure_warn_pa / 1e6:.0f} MPa')
+        elif arc_deg > settings.non_contact_warn_deg:
+            level, msg = WARN, (f'non-contact arc {arc_deg:.0f} deg above '
+                                f'{settings.non_contact_warn_deg:.0f} deg')
+        else:
+            level, msg = OK, (f'max load {row.max_load / 1e3:.1f} kN at '
+                              f'{math.degrees(row.max_load_azimuth):.0f} deg')
+        out.append(Status(level, name, msg, settings.hardware_id, values))
+    return out
+
+
+def solver_status(result: SolveResult, wrench: WrenchSample, source: str,
+                  age: Optional[float], counts: Sequence[Tuple[str, str]], settings) -> Status:
+    """Return the solver's status for one solve: convergence, tilt source, moments, counts."""
+    s = settings
+    values = [
+        ('Converged', str(result.converged)), ('Status', str(result.status)),
+        ('Iterations', str(result.iterations)),
+        ('Solve time (ms)', f'{result.solve_time * 1e3:.2f}'),
+        ('Residual', f'{result.residual:.2e}'), ('Tilt source', source),
+        ('Misalignment age (s)', 'none' if age is None else f'{age:.3f}'),
+        ('Tilt x (rad)', f'{result.displacement[3]:.6g}'),
+        ('Tilt y (rad)', f'{result.displacement[4]:.6g}'),
+        ('Moment Mx, model (N m)', f'{result.load[3]:.1f}'),
+        ('Moment My, model (N m)', f'{result.load[4]:.1f}'),
+        ('Moment Mx, measured (N m)', f'{wrench.loads[3]:.1f}'),
+        ('Moment My, measured (N m)', f'{wrench.loads[4]:.1f}'),
+        ('Drive torque Mz, not modelled (N m)', f'{wrench.torque_z:.1f}'),
+    ] + list(counts)
+    name = f'{s.name}: solver'
+    if not result.converged:
+        return Status(ERROR, name, f'no convergence ({result.status}, {result.iterations} '
+                      'iterations)', s.hardware_id, values)
+    if s.tilt_source == 'auto' and age is not None and age > s.misalignment_timeout:
+        return Status(WARN, name, f'misalignment stale ({age:.2f} s > '
+                      f'{s.misalignment_timeout:g} s): tilts free', s.hardware_id, values)
+    if s.tilt_source == 'auto' and age is None:
+        return Status(WARN, name, 'no misalignment received: tilts free', s.hardware_id,
+                      values)
+    return Status(OK, name, f'converged in {result.iterations} iterations', s.hardware_id,
+                  values)
+
+
+def input_error_status(reason: str, counts: Sequence[Tuple[str, str]], settings) -> Status:
+    """Return the solver's ERROR status for a wrench that could not be solved at all."""
+    return Status(ERROR, f'{settings.name}: solver', f'input rejected: {reason}',
+                  settings.hardware_id, list(counts))
+
+
+def stale_statuses(text: str, counts: Sequence[Tuple[str, str]], settings) -> List[Status]:
+    """Return STALE for both rows and the solver (no recent input), saying why."""
+    s = settings
+    statuses = [Status(STALE, f'{s.name}: row {k}', text, s.hardware_id) for k in (1, 2)]
+    statuses.append(Status(STALE, f'{s.name}: solver', text, s.hardware_id, list(counts)))
+    return statuses

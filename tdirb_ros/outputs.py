@@ -1,0 +1,97 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+What the monitor publishes, laid out once for the node and the replay.
+
+Topic names, array layouts and the two message builders (Float64MultiArray and
+DiagnosticArray). The builders take a :class:`MessageTypes`: the node passes the rclpy message
+classes, the replay the rosbags ones, so both write the same messages from the same code.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable, Dict, List, NamedTuple, Sequence, Tuple
+
+import numpy as np
+
+from .core import SolveResult
+from .health import Status
+
+# Output topics (relative names; the node and the replay put them under a namespace).
+ARRAY_TOPICS = ('roller_loads/inner', 'roller_loads/outer', 'roller_loads/flange',
+                'contact_pressure')
+SLICE_TOPICS = ('slice_loads/inner', 'slice_loads/outer')
+DIAGNOSTICS_TOPIC = '/diagnostics'
+
+Layout = List[Tuple[str, int, int]]           # (label, size, stride) per dimension
+
+
+class MessageTypes(NamedTuple):
+    """The message classes of one ROS Python binding, and how it takes two field kinds."""
+
+    float64_multi_array: Any
+    multi_array_layout: Any
+    multi_array_dimension: Any
+    diagnostic_array: Any
+    diagnostic_status: Any
+    key_value: Any
+    header: Any
+    time: Any
+    level: Callable[[int], Any]               # DiagnosticStatus.level (bytes in rclpy)
+    data: Callable[[np.ndarray], Any]         # Float64MultiArray.data from a flat array
+
+
+def row_major_layout(labels: Sequence[str], shape: Sequence[int]) -> Layout:
+    """Layout of a C-ordered array: element [i, j, ...] at index i * stride_1 + j * ..."""
+    strides = [int(np.prod(shape[k:])) for k in range(len(shape))]
+    return [(label, int(size), stride) for label, size, stride in zip(labels, shape, strides)]
+
+
+def roller_arrays(result: SolveResult) -> Tuple[Dict[str, np.ndarray], Layout]:
+    """
+    Return the row x roller arrays of the outputs, each (2, Z) float64, in SI, and their layout.
+
+    ``roller_loads/inner``, ``/outer``, ``/flange`` [N] and ``contact_pressure`` [Pa];
+    row-major: element [row, j] is at index row * Z + j.
+    """
+    arrays = dict(zip(ARRAY_TOPICS, (result.inner, result.outer, result.flange,
+                                     result.max_pressure)))
+    return arrays, row_major_layout(('row', 'roller'), result.inner.shape)
+
+
+def slice_arrays(result: SolveResult) -> Tuple[Dict[str, np.ndarray], Layout]:
+    """Return the row x roller x slice loads [N] of both raceways and their layout."""
+    arrays = dict(zip(SLICE_TOPICS, (result.slice_inner, result.slice_outer)))
+    return arrays, row_major_layout(('row', 'roller', 'slice'), result.slice_inner.shape)
+
+
+def array_message(types: MessageTypes, values: np.ndarray, layout: Layout):
+    """Return a std_msgs/Float64MultiArray of ``values`` (flattened row-major) and layout."""
+    dims = [types.multi_array_dimension(label=label, size=size, stride=stride)
+            for label, size, stride in layout]
+    flat = np.ascontiguousarray(values, dtype=np.float64).ravel()
+    return types.float64_multi_array(
+        layout=types.multi_array_layout(dim=dims, data_offset=0), data=types.data(flat))
+
+
+def diagnostics_message(types: MessageTypes, statuses: Sequence[Status], stamp_ns: int,
+                        frame_id: str):
+    """Return a diagnostic_msgs/DiagnosticArray of ``statuses`` stamped ``stamp_ns``."""
+    header = types.header(stamp=types.time(sec=stamp_ns // 1_000_000_000,
+                                           nanosec=stamp_ns % 1_000_000_000),
+                          frame_id=frame_id)
+    return types.diagnostic_array(header=header, status=[types.diagnostic_status(
+        level=types.level(s.level), name=s.name, message=s.message, hardware_id=s.hardware_id,
+        values=[types.key_value(key=k, value=v) for k, v in s.values]) for s in statuses])
