@@ -33,13 +33,13 @@ $(STAMP): requirements.txt requirements-ros.txt requirements-dev.txt setup.py se
 	touch $(STAMP)
 
 demo: venv
-	$(PY) -m tdirb_ros.demo
+	$(PY) -m tools.demo
 
 test: venv
 	$(ISOLATE) $(PY) -m pytest -q -p no:cacheprovider
 
 bench: venv
-	$(PY) -m tdirb_ros.bench --output BENCHMARKS.md
+	$(PY) -m tools.bench --output BENCHMARKS.md
 
 # The README's pictures: a case (b) load case and the replayed misalignment sweep.
 plots: venv

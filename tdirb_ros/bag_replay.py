@@ -57,10 +57,10 @@ ROSBAGS_TYPES = MessageTypes(
     _T[DIAGNOSTICS_TYPE], _T['diagnostic_msgs/msg/DiagnosticStatus'],
     _T['diagnostic_msgs/msg/KeyValue'], _T['std_msgs/msg/Header'],
     _T['builtin_interfaces/msg/Time'], level=int, data=lambda flat: flat)
-_INFINITE = QosTime(sec=0x7FFFFFFF, nsec=0xFFFFFFFF)   # rosbag2's "infinite" duration
+INFINITE = QosTime(sec=0x7FFFFFFF, nsec=0xFFFFFFFF)   # rosbag2's "infinite" duration
 # The node's output QoS (reliable, keep last 10), recorded with the output connections.
 OUTPUT_QOS = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE,
-                 _INFINITE, _INFINITE, QosLiveliness.AUTOMATIC, _INFINITE, False)
+                 INFINITE, INFINITE, QosLiveliness.AUTOMATIC, INFINITE, False)
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 # Offline, accuracy beats latency: a solve may take this long [s] before it counts as failed
 # (the live node's default is MonitorSettings.max_solve_time = 0.05 s).

@@ -32,7 +32,6 @@ from typing import Iterator, Optional, Sequence
 
 from .atomic import atomic_path
 from .bag_replay import OFFLINE_MAX_SOLVE_TIME, replay, ReplayError, terminal_progress
-from .bagtools import make_bundled_bags
 from .core import (BearingModel, ConfigError, InputError, load_config, LoadCase,
                    parse_overrides, SolveResult, SolverOptions)
 from .core.newton import FAST_ITERATIONS
@@ -138,12 +137,6 @@ def build_parser() -> argparse.ArgumentParser:
     _add_monitor_options(replay, max_solve_time=OFFLINE_MAX_SOLVE_TIME)
     _add_model_options(replay)
 
-    bags = sub.add_parser('make-bags', help='(re)write the bundled sample bags',
-                          description='Write bags/paper_axial_sweep and '
-                                      'bags/paper_misalignment_sweep (deterministic).')
-    bags.add_argument('--output-dir', type=Path, default=Path('bags'))
-    bags.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
-
     play = sub.add_parser('play', help="publish a bag's wrench and misalignment over DDS",
                           description='Publish the wrench and misalignment topics of BAG with '
                                       'the recorded timing (loopback DDS as set in the '
@@ -213,10 +206,6 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except SystemExit as stop:           # argparse already printed one line of usage error
         return EXIT_OK if stop.code == 0 else EXIT_BAD_INPUT
     try:
-        if args.command == 'make-bags':
-            for path in make_bundled_bags(args.output_dir, args.storage):
-                print(f'wrote {path}')
-            return EXIT_OK
         if args.command == 'play':
             return _run_play(args)
         model = _model(args)

@@ -15,6 +15,12 @@
 """Shared fixtures; DDS is confined to loopback before anything can import rclpy."""
 
 import os
+from pathlib import Path
+import sys
+
+# The developer tools (tools/: bag generator, bench, demo) are not installed: import them from
+# the checkout.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 # Guard rails (ros-notes.md 1.3): set before any rclpy import, so no test can multicast.
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')

@@ -26,11 +26,11 @@ from rosbags.rosbag2 import Reader
 
 from tdirb_ros import bag_replay
 from tdirb_ros.bag_replay import replay, ReplayError, TYPESTORE
-from tdirb_ros.bagtools import (misalignment_msg, MISALIGNMENT_OFFSET_NS, Sample, START_NS,
-                                TRANSPORT_DELAY_NS, write_bag)
 from tdirb_ros.cli import main
 from tdirb_ros.core import LoadCase
 from tdirb_ros.settings import MonitorSettings
+from tools.bagtools import (misalignment_msg, MISALIGNMENT_OFFSET_NS, Sample, START_NS,
+                            TRANSPORT_DELAY_NS, write_bag)
 
 PERIOD_NS = 50_000_000          # 20 Hz
 
@@ -152,7 +152,7 @@ def test_pairing_uses_header_stamps_not_arrival(tmp_path, paper_model):
     # but its header stamp is 5 ms after its own wrench: pairing must follow the stamps.
     bag = tmp_path / 'in'
     from rosbags.rosbag2 import Writer
-    from tdirb_ros.bagtools import SENSOR_QOS, wrench_msg
+    from tools.bagtools import SENSOR_QOS, wrench_msg
     tilts = [0.0, 2e-3, 1e-3]
     with Writer(bag, version=9) as writer:
         cw = writer.add_connection('/shaft/wrench', bag_replay.WRENCH_TYPE,
@@ -294,7 +294,7 @@ def test_cli_replay_summary_and_exit_codes(tmp_path, capsys):
 
 
 def test_bundled_bags_are_what_the_generator_writes(tmp_path):
-    from tdirb_ros.bagtools import make_bundled_bags
+    from tools.bagtools import make_bundled_bags
     repo_bags = Path(__file__).resolve().parents[1] / 'bags'
     for path in make_bundled_bags(tmp_path):
         shipped = repo_bags / path.name

@@ -32,7 +32,7 @@ def test_colcon_build_and_test(tmp_path):
     src = tmp_path / 'ws' / 'src' / 'tdirb_ros'
     src.mkdir(parents=True)
     for name in ('package.xml', 'setup.py', 'setup.cfg', 'resource', 'tdirb_ros', 'test',
-                 'pytest.ini'):
+                 'tools', 'pytest.ini'):
         source = ROOT / name
         if source.is_dir():
             shutil.copytree(source, src / name, ignore=shutil.ignore_patterns('__pycache__'))

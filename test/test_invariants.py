@@ -148,7 +148,7 @@ def test_warm_stream_keeps_the_outer_ring_balance(paper_model):
     # The fast warm path may leave edge rollers (< 1e-4 F_ref) slightly unbalanced; the sum
     # is capped at 2e-6 F_ref, so the spec's outer-ring check (C5, 1e-5 F_ref) must still hold
     # on every message of a sensor-like stream (the first 150 of the bundled case (a) bag).
-    from tdirb_ros.bagtools import paper_axial_sweep
+    from tools.bagtools import paper_axial_sweep
     state = None
     r_c = paper_model.geometry.r_c
     scale = np.array([1, 1, 1, 1e3 / r_c, 1e3 / r_c])

@@ -21,7 +21,8 @@ from ament_pep257.main import main as pep257_main
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-SOURCES = [str(ROOT / 'tdirb_ros'), str(ROOT / 'test')]
+DIRECTORIES = ('tdirb_ros', 'test', 'tools')
+SOURCES = [str(ROOT / name) for name in DIRECTORIES]
 
 
 @pytest.mark.linter
@@ -39,7 +40,7 @@ def test_pep257():
 @pytest.mark.linter
 def test_licence_headers():
     missing = []
-    for path in sorted((ROOT / 'tdirb_ros').rglob('*.py')) + sorted((ROOT / 'test').rglob('*.py')):
+    for path in sorted(p for name in DIRECTORIES for p in (ROOT / name).rglob('*.py')):
         text = path.read_text()
         if text.strip() and 'Licensed under the Apache License, Version 2.0' not in text[:800]:
             missing.append(str(path.relative_to(ROOT)))

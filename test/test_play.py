@@ -25,7 +25,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data
 
-from tdirb_ros.bagtools import Sample, START_NS, write_bag
+from tools.bagtools import Sample, START_NS, write_bag
 
 
 def test_play_publishes_the_bag_in_order(tmp_path):

@@ -17,8 +17,8 @@
 import struct
 
 from tdirb_ros.bag_replay import replay
-from tdirb_ros.bagtools import Sample, START_NS, write_bag
 from tdirb_ros.cli import main
+from tools.bagtools import Sample, START_NS, write_bag
 
 PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
 

@@ -29,8 +29,8 @@ import subprocess
 import sys
 import time
 
-from .core import BearingModel, LoadCase
-from .health import LEVEL_NAMES as LEVELS
+from tdirb_ros.core import BearingModel, LoadCase
+from tdirb_ros.health import LEVEL_NAMES as LEVELS
 
 ROOT = Path(__file__).resolve().parents[1]
 # Paper (seed-paper.md, section 3.1 text): row-1 / row-2 raceway load and flange load at psi = 0.
@@ -56,7 +56,7 @@ def _values(status):
 
 def main(argv=None) -> int:
     """Run the demo; exit 0 when the node produced outputs and stopped cleanly."""
-    parser = argparse.ArgumentParser(prog='python -m tdirb_ros.demo', description=__doc__)
+    parser = argparse.ArgumentParser(prog='python -m tools.demo', description=__doc__)
     parser.add_argument('--bag', type=Path, default=ROOT / 'bags' / 'paper_misalignment_sweep')
     parser.add_argument('--rate', type=float, default=1.5, help='playback speed factor')
     parser.add_argument('--output-dir', type=Path, default=ROOT / 'out' / 'demo')
@@ -67,8 +67,8 @@ def main(argv=None) -> int:
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import Vector3Stamped, WrenchStamped
     from rclpy.qos import qos_profile_sensor_data
-    from .bag_replay import replay
-    from .plots import plot_bag, plot_solve
+    from tdirb_ros.bag_replay import replay
+    from tdirb_ros.plots import plot_bag, plot_solve
 
     print(f'tdirb demo: bearing_monitor + tdirb play {args.bag.name} (x{args.rate:g}), '
           f'loopback DDS, domain {os.environ["ROS_DOMAIN_ID"]}', flush=True)

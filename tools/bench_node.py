@@ -34,7 +34,7 @@ import time
 
 import numpy as np
 
-from .bench import StealMeter
+from .machine import StealMeter
 
 RUN_SECONDS = 30.0
 

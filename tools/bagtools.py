@@ -15,26 +15,28 @@
 """
 Write small rosbag2 files of shaft wrench and misalignment samples (rosbags, no rclpy).
 
-Used by ``tdirb make-bags`` for the bundled sample bags and by the tests. The bundled bags are
-deterministic: fixed start time, fixed seed, fixed rates.
+Used for the bundled sample bags (``python -m tools.bagtools bags``), by the tests and by the
+bench. The bundled bags are deterministic: fixed start time, fixed seed, fixed rates.
 """
 
 from __future__ import annotations
 
+import argparse
 from dataclasses import dataclass
 from pathlib import Path
 import shutil
+import sys
 from typing import Iterable, List, Optional, Sequence, Tuple
 
 import numpy as np
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
 from rosbags.rosbag2 import Writer
 
-from .bag_replay import _INFINITE, MISALIGNMENT_TYPE, STORAGES, TYPESTORE, WRENCH_TYPE
+from tdirb_ros.bag_replay import INFINITE, MISALIGNMENT_TYPE, STORAGES, TYPESTORE, WRENCH_TYPE
 
 # Sensor streams are recorded with sensor-data QoS (best effort, keep last 5).
 SENSOR_QOS = Qos(QosHistory.KEEP_LAST, 5, QosReliability.BEST_EFFORT, QosDurability.VOLATILE,
-                 _INFINITE, _INFINITE, QosLiveliness.AUTOMATIC, _INFINITE, False)
+                 INFINITE, INFINITE, QosLiveliness.AUTOMATIC, INFINITE, False)
 START_NS = 1_767_225_600 * 1_000_000_000        # 2026-01-01T00:00:00Z, a fixed bag start
 TRANSPORT_DELAY_NS = 2_000_000                   # recorded log time = stamp + 2 ms
 MISALIGNMENT_OFFSET_NS = 5_000_000               # the tilt sensor samples 5 ms after the wrench
@@ -150,3 +152,19 @@ def make_bundled_bags(directory: Path, storage: str = 'mcap') -> List[Path]:
         write_bag(path, make(), storage=storage, overwrite=True)
         paths.append(path)
     return paths
+
+
+def main(argv=None) -> int:
+    """Write the bundled bags into the directory given (default ``bags``)."""
+    parser = argparse.ArgumentParser(prog='python -m tools.bagtools',
+                                     description='(Re)write the bundled sample bags.')
+    parser.add_argument('output_dir', type=Path, nargs='?', default=Path('bags'))
+    parser.add_argument('--storage', choices=tuple(STORAGES), default='mcap')
+    args = parser.parse_args(argv)
+    for path in make_bundled_bags(args.output_dir, args.storage):
+        print(f'wrote {path}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

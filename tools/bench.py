@@ -32,8 +32,11 @@ import time
 
 import numpy as np
 
-from .atomic import atomic_path
-from .core import BearingModel, LoadCase
+from tdirb_ros.atomic import atomic_path
+from tdirb_ros.core import BearingModel, LoadCase
+from tdirb_ros.core.newton import joint_step
+
+from .machine import cpu_model, StealMeter
 
 REPEATS = 5
 
@@ -46,30 +49,15 @@ def _sweeps():
     return {'case (a)': a, 'case (b)': b}
 
 
-class _EvaluationCounter:
-    """Count a model's roller evaluations, in whole-bearing equivalents (a machine-free cost)."""
-
-    def __init__(self, model):
-        self.count = 0.0
-        n = model.geometry.n_total
-        inner = model._evaluate
-
-        def counted(rs, d, w, *args, **kwargs):
-            self.count += w.shape[0] / n
-            return inner(rs, d, w, *args, **kwargs)
-        model._evaluate = counted
-
-
-def _time(model, counter, cases, warm):
+def _time(model, cases, warm):
     times, iters, evals, failed = [], [], [], 0
     for _ in range(REPEATS):
         state = None
         for case in cases:
-            before = counter.count
             t0 = time.perf_counter()
             result = model.solve(case, start=state if warm else None)
             times.append(time.perf_counter() - t0)
-            evals.append(counter.count - before)
+            evals.append(result.evaluations)
             iters.append(result.iterations)
             failed += not result.converged
             state = result.state if result.converged else None
@@ -82,12 +70,14 @@ def _reference_costs(model):
     """Median wall time [us] of one evaluation of all rollers and of one joint step."""
     result = model.solve(_sweeps()['case (a)'][10])
     delta, w = result.state.delta, result.state.w
-    u = model._u(delta)
-    ev = model._evaluate(model._all, u - w, w)
+    contact = model.contact
+    u = contact.u(delta)
+    ev = contact.evaluate(contact.rollers, u - w, w)
     free = np.array([True, True, True, False, False])
-    args = (ev, np.zeros(5), free, np.ones(5), np.ones(5))
+    args = (model.rollers, ev, np.zeros(5), free, np.ones(5), np.ones(5))
     out = []
-    for call in (lambda: model._evaluate(model._all, u - w, w), lambda: model._step(*args)):
+    for call in (lambda: contact.evaluate(contact.rollers, u - w, w),
+                 lambda: joint_step(*args)):
         samples = []
         for _ in range(200):
             t0 = time.perf_counter()
@@ -96,50 +86,6 @@ def _reference_costs(model):
             samples.append((time.perf_counter() - t0) / 10)
         out.append(1e6 * float(np.median(samples)))
     return out
-
-
-class StealMeter:
-    """
-    Share of CPU time the hypervisor took from this VM ("steal" in /proc/stat) since start.
-
-    The same code has run up to 2.5x slower on this VM from one hour to the next; steal is one
-    cause a reader can check (it was 0 % in runs that were slow too), so every section of the
-    report says how much was stolen while it ran, beside the reference evaluation cost.
-    """
-
-    def __init__(self):
-        self.start = self._read()
-
-    @staticmethod
-    def _read():
-        try:
-            fields = Path('/proc/stat').read_text().split('\n', 1)[0].split()[1:]
-            ticks = [int(v) for v in fields[:8]]        # user .. steal (guest is in user)
-            return ticks[7], sum(ticks)
-        except (OSError, ValueError, IndexError):
-            return None
-
-    def share(self):
-        """Stolen share of all CPU time since start [%], or None where /proc/stat is missing."""
-        end = self._read()
-        if self.start is None or end is None or end[1] <= self.start[1]:
-            return None
-        return 100.0 * (end[0] - self.start[0]) / (end[1] - self.start[1])
-
-    def line(self):
-        share = self.share()
-        return 'CPU time stolen by the hypervisor while this section ran: ' + (
-            'not available.' if share is None else f'{share:.0f} %.')
-
-
-def _cpu_model():
-    try:
-        for line in Path('/proc/cpuinfo').read_text().splitlines():
-            if line.startswith('model name'):
-                return line.split(':', 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or 'unknown'
 
 
 def _profile(model, cases):
@@ -203,22 +149,21 @@ def _replay_section():
 
 def main(argv=None) -> int:
     """Run the benchmarks and write the report."""
-    parser = argparse.ArgumentParser(prog='python -m tdirb_ros.bench', description=__doc__)
+    parser = argparse.ArgumentParser(prog='python -m tools.bench', description=__doc__)
     parser.add_argument('--output', type=Path, default=Path('BENCHMARKS.md'))
     args = parser.parse_args(argv)
     steal = StealMeter()
     model = BearingModel()
     model.solve(_sweeps()['case (a)'][0])      # warm up imports and caches
     eval_us, step_us = _reference_costs(model)
-    counter = _EvaluationCounter(model)
     lines = [
         '# Benchmarks',
         '',
-        'Written by `make bench` (`python -m tdirb_ros.bench --output BENCHMARKS.md`); every '
+        'Written by `make bench` (`python -m tools.bench --output BENCHMARKS.md`); every '
         'figure below was measured by that command on the machine named here. Times are per '
         'solve, wall clock, one process.',
         '',
-        f'- machine: {_cpu_model()}, {os.cpu_count()} cores, {platform.system()} '
+        f'- machine: {cpu_model()}, {os.cpu_count()} cores, {platform.system()} '
         f'{platform.release()}',
         f'- Python {platform.python_version()}, numpy {np.__version__}',
         f'- date: {time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}',
@@ -236,7 +181,7 @@ def main(argv=None) -> int:
     ]
     for name, cases in _sweeps().items():
         for warm in (True, False):
-            med, p95, worst, its, evals, failed, n = _time(model, counter, cases, warm)
+            med, p95, worst, its, evals, failed, n = _time(model, cases, warm)
             lines.append(f'| {name} | {"warm" if warm else "cold"} | {med:.2f} | {p95:.2f} | '
                          f'{worst:.1f} | {its:.0f} | {evals:.1f} | {failed} | {n} |')
             print(lines[-1], file=sys.stderr)
@@ -253,15 +198,16 @@ def main(argv=None) -> int:
         '| function | calls | own time |',
         '|---|---|---|',
     ]
-    lines += _profile(BearingModel(), _sweeps()['case (b)'])      # no counter in the way
+    lines += _profile(BearingModel(), _sweeps()['case (b)'])
     lines += [
         '',
         'One iteration of the warm (fast) path is one evaluation of all 80 rollers '
-        '(`_approaches`, `_contact_law`, `_assemble`: three batched matmuls and the power laws '
-        'on 80 x 61 contacts) and one joint step (`_step`: a batched adjugate 3x3 inverse and '
-        'the condensed 5x5 solve); `_newton_fast` is the bookkeeping around them. A typical '
-        'warm solve is 2-4 such iterations plus `build_result`. Solves the fast path cannot '
-        'finish fall back to the nested Newton (`_equilibrate`, line searches on single '
+        '(`approaches`, `contact_law`, `assemble` in contact.py: three batched matmuls and the '
+        'power laws on 80 x 61 contacts) and one joint step (`joint_step`: a batched adjugate '
+        '3x3 inverse and the condensed 5x5 solve); `fast_newton` is the bookkeeping around '
+        'them. A typical warm solve is 2-4 such iterations plus `build_result`. Solves the '
+        'fast path cannot finish fall back to the nested Newton (`equilibrate` in rollers.py, '
+        'line searches on single '
         'rollers); in the case (b) sweep those are the 0.2 mrad steps across which rollers '
         'leave or enter contact.',
         '',
