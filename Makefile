@@ -5,7 +5,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.tdirb-installed
 
-# Loopback-only DDS for every process started from here (see ../shared/ros-notes.md section 1).
+# Loopback-only DDS for every process started from here: discovery stays on this machine.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export ROS_DOMAIN_ID ?= 42
 unexport ROS_LOCALHOST_ONLY

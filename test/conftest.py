@@ -36,7 +36,7 @@ FZ_B = 550e3         # paper case (b) axial load, N
 
 @pytest.fixture(scope='session')
 def paper_model():
-    """Return the paper's bearing with the spec section 10 defaults."""
+    """Return the paper's bearing with the defaults of docs/model.md."""
     return BearingModel(BearingConfig())
 
 

@@ -86,3 +86,10 @@ def test_file_errors_name_the_file(tmp_path: Path):
     wrong.write_text('slices: 1\n')
     with pytest.raises(ConfigError, match='wrong.yaml: slices'):
         load_config(wrong)
+
+
+def test_the_shipped_preset_is_written_from_the_declarations():
+    # One source for each default, unit, range and source note: the dataclass fields. Rewrite
+    # the file with render_preset() after changing one.
+    from tdirb_ros.core.config import render_preset
+    assert PRESET_PATH.read_text() == render_preset()

@@ -13,9 +13,9 @@
 # limitations under the License.
 
 """
-Analytic limits and consistency checks C1-C10 of model-spec.md section 9.
+Analytic limits and consistency checks C1-C10 of docs/testing.md.
 
-Each tolerance is the spec's "tolerance for another implementation" unless stated otherwise.
+Each tolerance is the one docs/testing.md gives for the check unless stated otherwise.
 """
 
 import math
@@ -37,7 +37,7 @@ def _model(**overrides):
 
 
 def _roller_statics(g, q_o):
-    """Q_i and Q_f from the 2x2 roller statics of spec 6.1 for a given Q_o."""
+    """Q_i and Q_f from the 2x2 roller statics of docs/model.md (Equilibrium) for a given Q_o."""
     eps, mu, mu0 = g.epsilon, g.mu, g.mu0
     a = np.array([[math.cos(eps) + mu * math.sin(eps), math.sin(mu0)],
                   [math.sin(eps) - mu * math.cos(eps), -math.cos(mu0)]])
@@ -54,7 +54,7 @@ def test_c1_pure_axial(paper_model):
     z = g.n_rollers
     q_o = fz / (z * (math.sin(g.alpha_o) + g.mu * math.cos(g.alpha_o)))
     q_i, q_f = _roller_statics(g, q_o)
-    np.testing.assert_allclose(r.outer[0], q_o, rtol=1e-6)       # spec C1: 1e-6 rel
+    np.testing.assert_allclose(r.outer[0], q_o, rtol=1e-6)       # check C1: 1e-6 rel
     np.testing.assert_allclose(r.inner[0], q_i, rtol=1e-6)
     np.testing.assert_allclose(r.flange[0], q_f, rtol=1e-6)
     assert np.all(r.outer[1] == 0.0) and np.all(r.inner[1] == 0.0)
@@ -76,7 +76,7 @@ def test_c1b_axial_deflection_linear_kinematics():
     # unknowns (v_r, v_z, delta_z): n_i.((0, dz) - v) = d_i, n_o.v = d_o, n_f.((0, dz) - v) = 0
     a = np.array([[-n_i[0], -n_i[1], n_i[1]], [n_o[0], n_o[1], 0.0], [-n_f[0], -n_f[1], n_f[1]]])
     v_r, v_z, dz = np.linalg.solve(a, [d_i, d_o, 0.0])
-    assert r.displacement[2] * 1e3 == pytest.approx(dz, rel=1e-5)   # spec C1b: 1e-5 rel
+    assert r.displacement[2] * 1e3 == pytest.approx(dz, rel=1e-5)   # check C1b: 1e-5 rel
 
 
 @pytest.mark.parametrize('mu', [0.0, 0.2])
@@ -86,12 +86,12 @@ def test_c2_pure_radial_cosine_law(mu):
     fx = 1000e3
     r = model.solve(LoadCase.from_components(fx=fx, tilt_x=0.0, tilt_y=0.0))
     assert r.converged
-    # rows share equally (spec C2: 1e-4 of the peak)
+    # rows share equally (check C2: 1e-4 of the peak)
     np.testing.assert_allclose(r.outer[0], r.outer[1], rtol=0, atol=1e-4 * r.outer.max())
     cos_psi = np.clip(np.cos(r.azimuth), 0.0, None)
     q_max = fx / (2 * (math.cos(g.alpha_o) - mu * math.sin(g.alpha_o))
                   * np.sum(cos_psi ** (19 / 9)))
-    # spec C2: 1e-4 (relative to Q_max)
+    # check C2: 1e-4 (relative to Q_max)
     np.testing.assert_allclose(r.outer[0], q_max * cos_psi ** (10 / 9), rtol=0, atol=1e-4 * q_max)
 
 
@@ -101,17 +101,17 @@ def test_c2_prime_sjovall_integral():
     fx = 1000e3
     r = model.solve(LoadCase.from_components(fx=fx, tilt_x=0.0, tilt_y=0.0))
     z = g.n_rollers
-    # spec C2': continuous J_r(0.5) = 0.2453 within 0.5 %; discrete J_r for Z = 40 is 0.24480.
+    # check C2': continuous J_r(0.5) = 0.2453 within 0.5 %; discrete J_r for Z = 40 is 0.24480.
     for j_r, tol in ((0.2453, 0.005), (0.24480, 1e-4)):
         q_max = fx / (2 * z * j_r * math.cos(g.alpha_o))
         assert r.outer[0, 0] == pytest.approx(q_max, rel=tol)
 
 
 def test_c2c_crowned_roller_stiffens_with_load():
-    # spec C2c (info) says Q_max lies between the line-contact (J_r = 0.2453) and the
+    # check C2c (info) says Q_max lies between the line-contact (J_r = 0.2453) and the
     # point-contact (J_r = 0.2288) values. Measured here (mu = 0, so the bracket formulas
     # apply): 1.164, 1.076 and 1.013 of the way from line to point at 0.5, 1 and 2 MN, i.e.
-    # slightly beyond the point value at light load. Checked: what the spec gives as the
+    # slightly beyond the point value at light load. Checked: what docs/testing.md gives as the
     # reason, a crowned roller stiffening with load, so Q_max is above the line-contact value
     # and approaches it as the load grows.
     model = _model(friction_coefficient=0.0)
@@ -136,7 +136,7 @@ def test_c3_rotation_by_90_degrees(paper_model):
     assert a.converged and b.converged
     shift = paper_model.geometry.n_rollers // 4
     peak = a.outer.max()
-    # spec C3: 1e-6 (relative to the peak load)
+    # check C3: 1e-6 (relative to the peak load)
     for name in ('inner', 'outer', 'flange'):
         np.testing.assert_allclose(np.roll(getattr(a, name), shift, axis=1), getattr(b, name),
                                    rtol=0, atol=1e-6 * peak)
@@ -151,7 +151,7 @@ def test_c4_mirror_swaps_rows(paper_model):
     peak = a.outer.max()
     for name in ('inner', 'outer', 'flange'):
         np.testing.assert_allclose(getattr(a, name)[::-1], getattr(b, name), rtol=0,
-                                   atol=1e-6 * peak)           # spec C4: 1e-6
+                                   atol=1e-6 * peak)           # check C4: 1e-6
 
 
 @pytest.mark.parametrize('which', ['a350', 'a650', 'b1', 'b4'])
@@ -161,7 +161,7 @@ def test_c5_outer_ring_reaction_equals_load(case_a_results, case_b_results, pape
     f_ref = max(np.linalg.norm(result.applied[:3]), 1e3)
     scale = np.array([1, 1, 1, 1 / paper_model.geometry.r_c * 1e3, 1 / paper_model.geometry.r_c
                       * 1e3])
-    # spec C5: 1e-5 of F_ref (moments divided by the pitch radius)
+    # check C5: 1e-5 of F_ref (moments divided by the pitch radius)
     np.testing.assert_allclose(result.outer_ring_reaction * scale, result.load * scale,
                                rtol=0, atol=1e-5 * f_ref)
 
@@ -177,7 +177,7 @@ def test_c6_tangent_symmetric_without_friction():
     assert r.converged
     _, k = model.ring_residual(r.displacement, r.load, start=r.state)
     k = _scaled(k, model.geometry.r_c)
-    # spec C6: 1e-6 (relative to the largest entry)
+    # check C6: 1e-6 (relative to the largest entry)
     assert np.max(np.abs(k - k.T)) <= 1e-6 * np.max(np.abs(k))
 
 
@@ -199,7 +199,7 @@ def test_c7_tangent_matches_finite_differences():
         fd[:, j] = (plus - minus) / (2 * steps[j] * (1e3 if j < 3 else 1.0))   # per mm / rad
     r_c = model.geometry.r_c
     ks, fds = _scaled(k, r_c), _scaled(fd, r_c)
-    # spec C7: 1e-4 (relative to the largest entry)
+    # check C7: 1e-4 (relative to the largest entry)
     assert np.max(np.abs(ks - fds)) <= 1e-4 * np.max(np.abs(ks))
 
 
@@ -210,7 +210,7 @@ def test_c8_mixed_control_round_trip(paper_model):
     loads = tuple(a.load)
     b = paper_model.solve(LoadCase(loads, (None,) * 5), start=a.state)
     assert a.converged and b.converged
-    assert b.displacement[4] == pytest.approx(2e-3, abs=1e-8)      # spec C8: 1e-8 rad
+    assert b.displacement[4] == pytest.approx(2e-3, abs=1e-8)      # check C8: 1e-8 rad
     assert b.displacement[3] == pytest.approx(0.0, abs=1e-8)
     np.testing.assert_allclose(b.outer, a.outer, rtol=1e-5, atol=1e-5 * a.outer.max())
 
@@ -222,7 +222,7 @@ def test_c9_slice_convergence(case, tol):
     r120 = _model(slices=120).solve(case)
     assert r60.converged and r120.converged
     big = r120.outer > 0.05 * r120.outer.max()
-    # spec C9: 0.2 % in case (a), 1 % in case (b), on the loaded rollers
+    # check C9: 0.2 % in case (a), 1 % in case (b), on the loaded rollers
     np.testing.assert_allclose(r60.outer[big], r120.outer[big], rtol=tol)
 
 

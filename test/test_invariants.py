@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Invariants of every solve on seeded random load cases (spec 6.3, 8)."""
+"""Invariants of every solve on seeded random load cases (docs/model.md: Equilibrium, Outputs)."""
 
 import dataclasses
 
@@ -53,7 +53,7 @@ def test_equilibrium_invariants(paper_model, case):
     np.testing.assert_array_equal(r.load[free], np.array(case.loads)[free])
     f_ref = max(np.linalg.norm(case.loads[:3]), 1e3)
     scale = np.array([1, 1, 1, 1e3 / paper_model.geometry.r_c, 1e3 / paper_model.geometry.r_c])
-    # Outer-ring reaction = load vector (spec 6.3 / C5: 1e-5 of F_ref).
+    # Outer-ring reaction = load vector (check C5: 1e-5 of F_ref).
     np.testing.assert_allclose(r.outer_ring_reaction * scale, r.load * scale, atol=1e-5 * f_ref)
     # Prescribed DOFs are held exactly.
     for d, p in zip(r.displacement, case.prescribed):
@@ -80,7 +80,8 @@ def test_warm_start_gives_the_same_answer_without_friction():
     # With mu = 0 the roller equilibrium derives from a convex potential and is unique:
     # warm and cold solves (both within the 1e-7 ring tolerance) agree to 1e-5 of the peak.
     # The exception is an edge roller carrying < 2e-4 of the peak (~10 N here), which one
-    # solve may leave touching and the other loose (spec 11: not resolved by the slicing).
+    # solve may leave touching and the other loose (docs/model.md, Departures: not resolved by
+    # the slicing).
     model = BearingModel(dataclasses.replace(BearingConfig(), friction_coefficient=0.0))
     for warm, cold in _warm_and_cold(model, _random_cases(8)):
         peak = cold.outer.max()
@@ -91,7 +92,7 @@ def test_warm_start_gives_the_same_answer_without_friction():
 
 
 def test_warm_start_with_friction_agrees_to_the_edge_ambiguity(paper_model):
-    # With the paper's friction (full mu, fixed directions, spec 4.4, 11) an edge roller has
+    # With the paper's friction (full mu, fixed directions, docs/model.md) an edge roller has
     # two equilibria: loose, or jammed by the friction couple carrying up to ~1e-3 of the
     # peak; which one a solve finds depends on where it starts, and the ring settles
     # accordingly. Measured over 30 seeded cases: at most 7.6e-4 of the peak (1.9e-3 with an
@@ -103,7 +104,7 @@ def test_warm_start_with_friction_agrees_to_the_edge_ambiguity(paper_model):
 
 def test_restarting_at_a_solution_stays_there(paper_model):
     # A warm start from a converged state is already an equilibrium: loads move by at most
-    # 1e-6 of the peak, plus the "barely touching" floor of spec 7.3 (rollers below
+    # 1e-6 of the peak, plus the "barely touching" floor (docs/model.md, Convergence: rollers below
     # 10 tol_r = 1e-7 F_ref may be dropped when a stalled solve takes one more step).
     for case in _random_cases(4):
         first = paper_model.solve(case)
@@ -146,7 +147,7 @@ def test_bad_load_cases_are_refused(bad):
 
 def test_warm_stream_keeps_the_outer_ring_balance(paper_model):
     # The fast warm path may leave edge rollers (< 1e-4 F_ref) slightly unbalanced; the sum
-    # is capped at 2e-6 F_ref, so the spec's outer-ring check (C5, 1e-5 F_ref) must still hold
+    # is capped at 2e-6 F_ref, so the outer-ring check (C5, 1e-5 F_ref) must still hold
     # on every message of a sensor-like stream (the first 150 of the bundled case (a) bag).
     from tools.bagtools import paper_axial_sweep
     state = None

@@ -18,7 +18,7 @@ Bearing description: every model parameter, its unit, its allowed range and its 
 A bearing is data, not code. :class:`BearingConfig` is a frozen dataclass in SI units whose
 field names carry the unit (``_m``, ``_pa``, ``_n``, ``_rad``; ``_deg`` only where a datasheet
 gives degrees). Each field's metadata states the unit, the allowed range and where the default
-comes from (the seed paper's Table 1, or ``model-spec.md`` section numbers where the paper is
+comes from (the seed paper's Table 1, or ``docs/model.md`` sections where the paper is
 silent). :func:`load_config` reads a YAML file of these keys; :meth:`BearingConfig.with_overrides`
 applies ``KEY=VALUE`` strings (the CLI's ``--set``).
 
@@ -61,7 +61,7 @@ import yaml
 from .checks import number_problem
 
 ARRANGEMENTS = ('X', 'O')
-# The shipped preset: the paper's Table 1 bearing with the spec section 10 defaults.
+# The shipped preset: the paper's Table 1 bearing with the defaults of docs/model.md.
 PRESET_PATH = Path(__file__).resolve().parent.parent / 'data' / 'paper_tdirb.yaml'
 CROWN_PROFILES = ('iso_log', 'lundberg', 'johns_gohar', 'flat')
 STIFFNESS_LAWS = ('palmgren', 'iso')
@@ -88,13 +88,13 @@ class BearingConfig:
     Geometry, material and model options of a two-row tapered roller bearing (SI).
 
     The defaults are the paper's Table 1 bearing (Timken LM287649D) with the defaults of
-    ``model-spec.md`` section 10. Each field's metadata gives unit, range and source.
+    ``docs/model.md`` (Defaults). Each field's metadata gives unit, range and source.
     """
 
     name: str = field(default='Timken LM287649D (seed paper, Table 1)',
                       metadata={'text': True, 'source': 'label only'})
     # --- geometry (paper Table 1) ---
-    arrangement: str = _choice('X', ARRANGEMENTS, "spec 2.2: TDI rows face-to-face ('X')")
+    arrangement: str = _choice('X', ARRANGEMENTS, "model.md Frames: TDI rows face-to-face ('X')")
     rollers_per_row: int = _num(40, '-', 3, 500, 'paper Table 1', integer=True)
     inner_raceway_angle_deg: float = _num(10.8, 'deg', 0.0, 45.0, 'paper Table 1',
                                           lo_open=True)
@@ -112,39 +112,39 @@ class BearingConfig:
     inner_contact_small_diameter_m: float = _num(0.99495, 'm', 0.0, 20.0, 'paper Table 1',
                                                  lo_open=True)
     row_offset_m: float = _num(0.100, 'm', 0.0, 5.0,
-                               'spec 3.3: large-end faces 90.1 mm from the row centre plus '
+                               'large-end faces 90.1 mm from the row centre plus '
                                'a ~20 mm central rib (plausible 0.095-0.130 m)', lo_open=True)
     youngs_modulus_pa: float = _num(208e9, 'Pa', 1e9, 1e12, 'paper Table 1')
     poisson_ratio: float = _num(0.3, '-', 0.0, 0.5, 'paper Table 1', lo_open=True)
     # --- model options ---
-    slices: int = _num(30, '-', 2, 400, 'spec 3.5 (C9: 30 slices within 0.2 % of 120 in '
-                       'case (a))', integer=True)
+    slices: int = _num(30, '-', 2, 400, '30 slices are within 0.2 % of 120 in case (a) '
+                       '(check C9)', integer=True)
     crown_profile: str = _choice('iso_log', CROWN_PROFILES,
-                                 'spec 4.2: paper uses a fully logarithmic roller (ISO/TS 16281)')
+                                 'paper uses a fully logarithmic roller (ISO/TS 16281)')
     crown_factor: float = _num(0.00045, '-', 0.0, 0.01,
-                               'spec 4.2: ISO/TS 16281 value for tapered rollers')
+                               'ISO/TS 16281 value for tapered rollers')
     crown_design_load_n: float = _num(100e3, 'N', 0.0, 1e9,
                                       'our choice: ~ peak roller load of paper case (a); used '
                                       'only by the lundberg and johns_gohar crowns',
                                       lo_open=True)
     stiffness_law: str = _choice('palmgren', STIFFNESS_LAWS,
-                                 'spec 4.1: Palmgren/Harris K1 = (3.84e-5)^(-10/9)')
+                                 'Palmgren/Harris K1 = (3.84e-5)^(-10/9)')
     friction_coefficient: float = _num(0.20, '-', 0.0, 1.0,
-                                       'spec 4.4/10.1: mu_z,max calibrated to the paper case (a)')
+                                       'mu_z,max calibrated to the paper case (a)')
     flange_contact_height_m: float = _num(0.025, 'm', 0.0, 1.0,
-                                          'spec 3.6: ~0.6 x D_max/2, usual TRB practice')
+                                          '~0.6 x D_max/2, usual TRB practice')
     roller_end_radius_m: Optional[float] = _num(
-        None, 'm', 0.0, 1e3, 'spec 3.6: default 0.9 x (apex distance + L_r/2)',
+        None, 'm', 0.0, 1e3, 'default 0.9 x (apex distance + L_r/2)',
         optional=True, lo_open=True)
     flange_contact_constant: Optional[float] = _num(
-        None, 'N/m^1.5', 0.0, 1e30, 'spec 3.6: default (4/3) E* sqrt(R_s), sphere on flat',
+        None, 'N/m^1.5', 0.0, 1e30, 'default (4/3) E* sqrt(R_s), sphere on flat',
         optional=True, lo_open=True)
     raceway_clearance_m: float = _num(0.0, 'm', -1e-3, 1e-3,
-                                      'spec 4.5: zero clearance (paper: zero axial preload); '
+                                      'zero clearance (paper: zero axial preload); '
                                       'negative = interference (preload)')
-    flange_gap_m: float = _num(0.0, 'm', -1e-3, 1e-3, 'spec 4.5: zero rib gap')
+    flange_gap_m: float = _num(0.0, 'm', -1e-3, 1e-3, 'zero rib gap')
     first_roller_azimuth_rad: float = _num(0.0, 'rad', -math.tau, math.tau,
-                                           'spec 2.1: roller 0 at the bottom (psi = 0)')
+                                           'roller 0 at the bottom (psi = 0)')
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -215,10 +215,10 @@ def _check_field(f: dataclasses.Field, value: Any) -> None:
 
 
 def _check_geometry(c: BearingConfig) -> None:
-    """Refuse geometry that cannot exist (spec 3.2 consistency checks)."""
+    """Refuse geometry that cannot exist (docs/model.md, Geometry)."""
     a_i, a_o = math.radians(c.inner_raceway_angle_deg), math.radians(c.outer_raceway_angle_deg)
     eps = math.radians(c.roller_half_angle_deg)
-    # Datasheet angles are rounded to 0.01 deg, so allow that much (spec 3.2: (a_o - a_i)/2 = eps).
+    # Datasheet angles are rounded to 0.01 deg, so allow that much ((a_o - a_i)/2 = eps).
     if abs((c.outer_raceway_angle_deg - c.inner_raceway_angle_deg) / 2
            - c.roller_half_angle_deg) > 0.01:
         half = (c.outer_raceway_angle_deg - c.inner_raceway_angle_deg) / 2
@@ -244,7 +244,7 @@ def _check_geometry(c: BearingConfig) -> None:
         raise ConfigError(
             f'rollers_per_row = {c.rollers_per_row} rollers of {c.roller_large_diameter_m:g} m do '
             f'not fit on the pitch circle (circumference {2 * math.pi * r_c:.4g} m)')
-    # The three cone apexes must meet on the axis (spec 3.2 apex check); 1 % of the apex
+    # The three cone apexes must meet on the axis; 1 % of the apex
     # distance allows datasheet rounding (the paper's bearing agrees to 0.03 %).
     h_d = mean_d / 2 * math.cos(eps)
     r_om = r_c + h_d * math.cos(a_o)
@@ -261,6 +261,33 @@ def _check_geometry(c: BearingConfig) -> None:
                           f'the roller large-end radius {c.roller_large_diameter_m / 2:g} m')
     if c.roller_end_radius_m is not None and c.roller_end_radius_m <= c.flange_contact_height_m:
         raise ConfigError('roller_end_radius_m must exceed flange_contact_height_m')
+
+
+PRESET_HEADER = """\
+# Bearing preset: the seed paper's Table 1 bearing (Timken LM287649D, 5 MW direct drive)
+# with the model defaults of docs/model.md (Defaults). SI units; the unit is in the key.
+# Every key is optional (a missing key keeps this default); `tdirb ... --set KEY=VALUE`
+# overrides one. Each line says the unit, the allowed range and where the value comes from.
+# Written from tdirb_ros/core/config.py by render_preset(); a test holds the two equal.
+"""
+
+
+def render_preset(config: Optional['BearingConfig'] = None) -> str:
+    """Return the bearing YAML of ``config`` (default: the paper's), one commented key a line."""
+    lines = [PRESET_HEADER]
+    for key, entry in (config or BearingConfig()).describe().items():
+        value = entry['value']
+        text = 'null' if value is None else (f"'{value}'" if isinstance(value, str)
+                                             else repr(value))
+        if 'choices' in entry:
+            about = f'one of {"|".join(entry["choices"])}; {entry["source"]}'
+        elif 'unit' in entry:
+            lo, hi = entry['range']
+            about = f'[{entry["unit"]}] range {lo:g}..{hi:g}; {entry["source"]}'
+        else:
+            about = entry['source']
+        lines.append(f'{key}: {text}  # {about}')
+    return '\n'.join(lines) + '\n'
 
 
 def load_config(path: Optional[Path] = None,

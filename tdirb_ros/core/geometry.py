@@ -13,16 +13,16 @@
 # limitations under the License.
 
 """
-Derived geometry and the slice grid of the model (spec sections 2-4), in the core's units.
+Derived geometry and the slice grid of the model (docs/model.md), in the core's units.
 
-Units inside the core are N, mm, rad, MPa (N/mm^2), because the spec writes the bearing
-formulas so; :mod:`tdirb_ros.core.units` is the one place that converts to and from SI.
+Units inside the core are N, mm, rad, MPa (N/mm^2), because bearing formulas are customarily
+written so; :mod:`tdirb_ros.core.units` is the one place that converts to and from SI.
 
 Array axes are fixed once for the whole core: rollers are flattened row-major as
 ``(row, roller)`` -> index ``row * Z + j`` (``n = 2 Z`` rollers), slices are the last axis
 (``n_s``). Row 0 is the paper's row M = 1 (it carries +Fz in the 'X' arrangement).
-In-plane vectors are ``(r, z, rot)`` (spec 2.3): ``rot`` is a small rotation about e_psi that
-turns e_z towards e_r.
+In-plane vectors are ``(r, z, rot)`` (docs/model.md, Frames): ``rot`` is a small rotation about
+e_psi that turns e_z towards e_r.
 """
 
 from __future__ import annotations
@@ -37,15 +37,15 @@ from .config import BearingConfig
 from .units import M_TO_MM, N_PER_M15_TO_N_PER_MM15, PA_TO_MPA
 
 # Palmgren/Harris line-contact constant for one contact, delta = 3.84e-5 Q^0.9 / l^0.8 (mm, N):
-# K1 = (3.84e-5)^(-10/9) N/mm^(10/9)  (spec 4.1).
+# K1 = (3.84e-5)^(-10/9) N/mm^(10/9)  (model.md Contact).
 K1_PALMGREN = 3.84e-5 ** (-10.0 / 9.0)
 # ISO/TS 16281: 35948 l^(8/9) for inner + outer in series; split into two equal contacts in
-# series, K1 = 35948 * 2^(10/9)  (spec 4.1).
+# series, K1 = 35948 * 2^(10/9)  (model.md Contact).
 K1_ISO = 35948.0 * 2.0 ** (10.0 / 9.0)
 
 
 def _jdot(p_r, p_z, n_r, n_z):
-    """In-plane moment arm J(p) . n with J(a_r, a_z) = (a_z, -a_r)  (spec S-1)."""
+    """In-plane moment arm J(p) . n with J(a_r, a_z) = (a_z, -a_r)  (S-1)."""
     return p_z * n_r - p_r * n_z
 
 
@@ -105,7 +105,7 @@ class Geometry:
 
 def build_geometry(cfg: BearingConfig) -> Geometry:
     """
-    Derive the model geometry from a validated :class:`BearingConfig` (spec 3, S-2..S-5).
+    Derive the model geometry from a validated :class:`BearingConfig` (S-2..S-5).
 
     Parameters
     ----------
@@ -146,14 +146,14 @@ def build_geometry(cfg: BearingConfig) -> Geometry:
     h_k = _crown_drop(cfg, s_k, l_we, d_m, e_mod, e_star, r_c, h_d, a_i, eps)
 
     r_s = (cfg.roller_end_radius_m * M_TO_MM if cfg.roller_end_radius_m is not None
-           else 0.9 * (apex + 0.5 * roller_length))                  # spec 3.6
+           else 0.9 * (apex + 0.5 * roller_length))                  # model.md Geometry
     h_f = cfg.flange_contact_height_m * M_TO_MM
     mu0 = math.asin(h_f / r_s)
     c_f = (cfg.flange_contact_constant * N_PER_M15_TO_N_PER_MM15
            if cfg.flange_contact_constant is not None
-           else 4.0 / 3.0 * e_star * math.sqrt(r_s))                  # sphere on flat, spec 3.6
+           else 4.0 / 3.0 * e_star * math.sqrt(r_s))                  # sphere on flat
 
-    signs = (1.0, -1.0) if cfg.arrangement == 'X' else (-1.0, 1.0)   # spec 2.2
+    signs = (1.0, -1.0) if cfg.arrangement == 'X' else (-1.0, 1.0)   # model.md Frames
     z_rows = (cfg.row_offset_m * M_TO_MM, -cfg.row_offset_m * M_TO_MM)
     psi_row = cfg.first_roller_azimuth_rad + 2.0 * math.pi * np.arange(z) / z
     psi = np.concatenate([psi_row, psi_row])
@@ -167,7 +167,7 @@ def build_geometry(cfg: BearingConfig) -> Geometry:
     n_o = per_row(lambda s: (math.cos(a_o), s * math.sin(a_o)))
     t_i = per_row(lambda s: (math.sin(a_i), -s * math.cos(a_i)))
     t_o = per_row(lambda s: (math.sin(a_o), -s * math.cos(a_o)))
-    e_xi = per_row(lambda s: (math.cos(a_m), s * math.sin(a_m)))      # spec 2.4
+    e_xi = per_row(lambda s: (math.cos(a_m), s * math.sin(a_m)))      # model.md Frames
     e_zeta = per_row(lambda s: (math.sin(a_m), -s * math.cos(a_m)))
 
     n_f = math.sin(mu0) * e_xi - math.cos(mu0) * e_zeta               # S-5
@@ -189,7 +189,7 @@ def build_geometry(cfg: BearingConfig) -> Geometry:
     t_matrix[:, 2, 3] = -sin_p
     t_matrix[:, 2, 4] = cos_p
 
-    # Radii of curvature normal to the generatrix, for Hertz pressure only (spec 3.5).
+    # Radii of curvature normal to the generatrix, for Hertz pressure only (model.md Geometry).
     d_k = d_m + 2.0 * s_k * math.tan(eps)
     r_roller = d_k / (2.0 * math.cos(eps))
     r_eq_i = np.empty((2, ns))
@@ -201,7 +201,7 @@ def build_geometry(cfg: BearingConfig) -> Geometry:
         r_eq_i[row] = 1.0 / (1.0 / r_roller + math.cos(a_i) / r_pi)
         r_eq_o[row] = 1.0 / (1.0 / r_roller - math.cos(a_o) / r_po)
 
-    k_reg = np.array([1e-3, 1e-3, 1e-3 * (0.5 * l_we) ** 2])         # spec 6.1 / 7.3
+    k_reg = np.array([1e-3, 1e-3, 1e-3 * (0.5 * l_we) ** 2])         # model.md Equilibrium
 
     return Geometry(
         n_rollers=z, n_slices=ns, alpha_i=a_i, alpha_o=a_o, alpha_m=a_m, epsilon=eps,
@@ -215,7 +215,7 @@ def build_geometry(cfg: BearingConfig) -> Geometry:
 
 
 def _crown_drop(cfg, s_k, l_we, d_we, e_mod, e_star, r_c, h_d, a_i, eps):
-    """Crown drop h(s_k) in mm, the same at the inner and the outer contact (spec 4.2, S-7)."""
+    """Crown drop h(s_k) in mm, the same at the inner and the outer contact (S-7)."""
     if cfg.crown_profile == 'flat':
         return np.zeros_like(s_k)
     x = 2.0 * s_k / l_we

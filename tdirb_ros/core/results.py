@@ -155,7 +155,7 @@ class SolveResult:
         the reaction needed to hold a displacement-controlled DOF.
     controlled : (5,) bool, True where the DOF was displacement-controlled (prescribed).
     applied : (5,) the case's loads as given (for prescribed DOFs: what the input said).
-    outer_ring_reaction : (5,) sum of the roller forces on the outer ring (spec 6.3).
+    outer_ring_reaction : (5,) sum of the roller forces on the outer ring (model.md Equilibrium).
     azimuth : (Z,) roller azimuth [rad].
     inner, outer, flange : (2, Z) contact loads Q_i, Q_o, Q_f [N].
     roller_radial, roller_axial, roller_tilt : (2, Z) roller displacement [m] and tilt [rad].

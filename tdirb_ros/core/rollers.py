@@ -41,8 +41,8 @@ from .contact import ContactModel, Evaluation, raceway_normals, RollerSet
 from .geometry import Geometry
 from .linalg import solve_batched
 
-# Roller step limits of one Newton step: translation [mm] and tilt [rad] (the spec's inner
-# step limit; a larger step jumps over the narrow contact band of a lightly loaded roller).
+# Roller step limits of one Newton step: translation [mm] and tilt [rad] (the model's
+# inner step limit; a larger step jumps over the narrow contact band of a lightly loaded roller).
 ROLLER_STEP_MM = 0.02
 ROLLER_STEP_RAD = 5e-4
 # A roller whose full step was cut by the limit may take up to this many times the limit next.

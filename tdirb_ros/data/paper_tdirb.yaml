@@ -1,10 +1,11 @@
 # Bearing preset: the seed paper's Table 1 bearing (Timken LM287649D, 5 MW direct drive)
-# with the model defaults of model-spec.md section 10. SI units; the unit is in the key.
+# with the model defaults of docs/model.md (Defaults). SI units; the unit is in the key.
 # Every key is optional (a missing key keeps this default); `tdirb ... --set KEY=VALUE`
 # overrides one. Each line says the unit, the allowed range and where the value comes from.
+# Written from tdirb_ros/core/config.py by render_preset(); a test holds the two equal.
 
 name: 'Timken LM287649D (seed paper, Table 1)'  # label only
-arrangement: 'X'  # one of X|O; spec 2.2: TDI rows face-to-face ('X')
+arrangement: 'X'  # one of X|O; model.md Frames: TDI rows face-to-face ('X')
 rollers_per_row: 40  # [-] range 3..500; paper Table 1
 inner_raceway_angle_deg: 10.8  # [deg] range 0..45; paper Table 1
 outer_raceway_angle_deg: 12.5  # [deg] range 0..60; paper Table 1
@@ -14,18 +15,18 @@ roller_large_diameter_m: 0.08344  # [m] range 0..1; paper Table 1
 roller_small_diameter_m: 0.07849  # [m] range 0..1; paper Table 1
 inner_contact_large_diameter_m: 1.05515  # [m] range 0..20; paper Table 1
 inner_contact_small_diameter_m: 0.99495  # [m] range 0..20; paper Table 1
-row_offset_m: 0.1  # [m] range 0..5; spec 3.3: large-end faces 90.1 mm from the row centre plus a ~20 mm central rib (plausible 0.095-0.130 m)
+row_offset_m: 0.1  # [m] range 0..5; large-end faces 90.1 mm from the row centre plus a ~20 mm central rib (plausible 0.095-0.130 m)
 youngs_modulus_pa: 208000000000.0  # [Pa] range 1e+09..1e+12; paper Table 1
 poisson_ratio: 0.3  # [-] range 0..0.5; paper Table 1
-slices: 30  # [-] range 2..400; spec 3.5 (C9: 30 slices within 0.2 % of 120 in case (a))
-crown_profile: 'iso_log'  # one of iso_log|lundberg|johns_gohar|flat; spec 4.2: paper uses a fully logarithmic roller (ISO/TS 16281)
-crown_factor: 0.00045  # [-] range 0..0.01; spec 4.2: ISO/TS 16281 value for tapered rollers
+slices: 30  # [-] range 2..400; 30 slices are within 0.2 % of 120 in case (a) (check C9)
+crown_profile: 'iso_log'  # one of iso_log|lundberg|johns_gohar|flat; paper uses a fully logarithmic roller (ISO/TS 16281)
+crown_factor: 0.00045  # [-] range 0..0.01; ISO/TS 16281 value for tapered rollers
 crown_design_load_n: 100000.0  # [N] range 0..1e+09; our choice: ~ peak roller load of paper case (a); used only by the lundberg and johns_gohar crowns
-stiffness_law: 'palmgren'  # one of palmgren|iso; spec 4.1: Palmgren/Harris K1 = (3.84e-5)^(-10/9)
-friction_coefficient: 0.2  # [-] range 0..1; spec 4.4/10.1: mu_z,max calibrated to the paper case (a)
-flange_contact_height_m: 0.025  # [m] range 0..1; spec 3.6: ~0.6 x D_max/2, usual TRB practice
-roller_end_radius_m: null  # [m] range 0..1000; spec 3.6: default 0.9 x (apex distance + L_r/2)
-flange_contact_constant: null  # [N/m^1.5] range 0..1e+30; spec 3.6: default (4/3) E* sqrt(R_s), sphere on flat
-raceway_clearance_m: 0.0  # [m] range -0.001..0.001; spec 4.5: zero clearance (paper: zero axial preload); negative = interference (preload)
-flange_gap_m: 0.0  # [m] range -0.001..0.001; spec 4.5: zero rib gap
-first_roller_azimuth_rad: 0.0  # [rad] range -6.28319..6.28319; spec 2.1: roller 0 at the bottom (psi = 0)
+stiffness_law: 'palmgren'  # one of palmgren|iso; Palmgren/Harris K1 = (3.84e-5)^(-10/9)
+friction_coefficient: 0.2  # [-] range 0..1; mu_z,max calibrated to the paper case (a)
+flange_contact_height_m: 0.025  # [m] range 0..1; ~0.6 x D_max/2, usual TRB practice
+roller_end_radius_m: null  # [m] range 0..1000; default 0.9 x (apex distance + L_r/2)
+flange_contact_constant: null  # [N/m^1.5] range 0..1e+30; default (4/3) E* sqrt(R_s), sphere on flat
+raceway_clearance_m: 0.0  # [m] range -0.001..0.001; zero clearance (paper: zero axial preload); negative = interference (preload)
+flange_gap_m: 0.0  # [m] range -0.001..0.001; zero rib gap
+first_roller_azimuth_rad: 0.0  # [rad] range -6.28319..6.28319; roller 0 at the bottom (psi = 0)
