@@ -33,7 +33,7 @@ $(STAMP): requirements.txt requirements-ros.txt requirements-dev.txt setup.py se
 	touch $(STAMP)
 
 demo: venv
-	$(PY) -m tools.demo
+	$(ISOLATE) $(PY) -m tools.demo
 
 test: venv
 	$(ISOLATE) $(PY) -m pytest -q -p no:cacheprovider

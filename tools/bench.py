@@ -147,6 +147,20 @@ def _replay_section():
     return lines
 
 
+# The hand-written part of BENCHMARKS.md: what was measured across runs and sessions. A run
+# rewrites everything above it and keeps it as it is.
+HISTORY_HEADING = '## Speed history'
+
+
+def _kept_history(path: Path) -> str:
+    try:
+        text = path.read_text()
+    except OSError:
+        return ''
+    at = text.find('\n' + HISTORY_HEADING)
+    return text[at:] if at >= 0 else ''
+
+
 def main(argv=None) -> int:
     """Run the benchmarks and write the report."""
     parser = argparse.ArgumentParser(prog='python -m tools.bench', description=__doc__)
@@ -215,7 +229,7 @@ def main(argv=None) -> int:
     lines += _replay_section()
     from .bench_node import node_section
     lines += node_section()
-    text = '\n'.join(lines)
+    text = '\n'.join(lines) + _kept_history(args.output)
     with atomic_path(args.output) as tmp:
         tmp.write_text(text)
     print(f'wrote {args.output}', file=sys.stderr)

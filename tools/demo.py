@@ -99,7 +99,8 @@ def main(argv=None) -> int:
     play = subprocess.Popen([sys.executable, '-m', 'tdirb_ros.cli', 'play', str(args.bag),
                              '--rate', str(args.rate), '--wait-for-subscribers', '15'],
                             env=dict(os.environ), stdout=play_log, stderr=subprocess.STDOUT)
-    print('    t s   Fz kN  tilt_y mrad | row 1 max kN  arc deg | row 2 max kN  arc deg | level')
+    print('    t s   Fz kN  tilt_y mrad |  row 1: max load kN  non-contact arc deg |'
+          '  row 2: max load kN  non-contact arc deg | level (why, when not OK)')
     start = time.monotonic()
     next_line = start + 1.0
     try:
@@ -114,13 +115,15 @@ def main(argv=None) -> int:
                     continue
                 r1, r2, solver = (_values(s) for s in d.status[:3]) if len(d.status) == 3 \
                     else ({}, {}, {})
-                level = LEVELS[max(s.level[0] for s in d.status)]
+                worst = max(d.status, key=lambda s: s.level[0])
+                level = LEVELS[worst.level[0]]
+                why = f' ({worst.name.split(": ")[-1]}: {worst.message})' if worst.level[0] else ''
                 print(f'  {time.monotonic() - start:5.1f}  {latest["fz"] / 1e3:6.1f}  '
                       f'{latest["tilt"] * 1e3:11.2f} | '
-                      f'{float(r1.get("Max contact load (N)", "nan")) / 1e3:12.1f}  '
-                      f'{r1.get("Non-contact arc (deg)", "-"):>7} | '
-                      f'{float(r2.get("Max contact load (N)", "nan")) / 1e3:12.1f}  '
-                      f'{r2.get("Non-contact arc (deg)", "-"):>7} | {level}', flush=True)
+                      f'{float(r1.get("Max contact load (N)", "nan")) / 1e3:19.1f}  '
+                      f'{r1.get("Non-contact arc (deg)", "-"):>19} | '
+                      f'{float(r2.get("Max contact load (N)", "nan")) / 1e3:19.1f}  '
+                      f'{r2.get("Non-contact arc (deg)", "-"):>19} | {level}{why}', flush=True)
         for _ in range(20):                      # collect the last outputs
             rclpy.spin_once(listener, timeout_sec=0.05)
     finally:
