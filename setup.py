@@ -17,7 +17,7 @@ setup(
     package_data={package_name: ['data/*.yaml']},
     # The ROS wheels (rclpy, *_msgs) are deliberately NOT listed: apt/colcon users have ROS
     # already; pip users install requirements-ros.txt (see README).
-    install_requires=['numpy>=1.26,<3', 'scipy>=1.11,<2', 'PyYAML>=6.0,<7',
+    install_requires=['numpy>=1.26,<3', 'PyYAML>=6.0,<7',
                       'rosbags>=0.11.9,<0.12', 'matplotlib>=3.8,<4', 'setuptools'],
     zip_safe=True,
     maintainer='tdirb_ros maintainers',
