@@ -12,10 +12,14 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The core must not pull in ROS, rosbags or message packages (it runs anywhere)."""
+"""The layering: the core pulls in no ROS, and no package module imports its own importer."""
 
+import ast
+from pathlib import Path
 import subprocess
 import sys
+
+PACKAGE = Path(__file__).resolve().parents[1] / 'tdirb_ros'
 
 
 def test_core_imports_no_ros():
@@ -26,3 +30,37 @@ def test_core_imports_no_ros():
     done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                           timeout=60)
     assert done.returncode == 0, done.stdout + done.stderr
+
+
+def _imports():
+    """Return module -> the package modules it imports (relative or absolute, typing-only too)."""
+    graph = {}
+    for path in PACKAGE.rglob('*.py'):
+        parts = path.relative_to(PACKAGE.parent).with_suffix('').parts
+        name = '.'.join(parts[:-1] if parts[-1] == '__init__' else parts)
+        package = name if parts[-1] == '__init__' else name.rpartition('.')[0]
+        deps = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = package.split('.')[:len(package.split('.')) - node.level + 1]
+                    target = '.'.join(base + ([node.module] if node.module else []))
+                else:
+                    target = node.module or ''
+                if target.startswith('tdirb_ros'):
+                    deps.add(target)
+        graph[name] = deps
+    return graph
+
+
+def test_no_import_cycles():
+    graph = _imports()
+    for start in graph:
+        seen, todo = set(), list(graph[start])
+        while todo:
+            module = todo.pop()
+            if module == start:
+                raise AssertionError(f'{start} imports itself through {sorted(seen)}')
+            if module in graph and module not in seen:
+                seen.add(module)
+                todo.extend(graph[module])

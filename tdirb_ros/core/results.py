@@ -24,7 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import enum
 import math
-from typing import Any, Dict, List, NamedTuple, Optional, TYPE_CHECKING
+from typing import Any, Dict, List, NamedTuple, Optional, Protocol, TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,7 +34,6 @@ from .units import DISPLACEMENT_TO_SI, LOAD_TO_SI, MM_TO_M
 if TYPE_CHECKING:  # pragma: no cover
     from .contact import ContactModel
     from .loadcase import LoadCase
-    from .newton import Attempt
 
 # A roller is "not in contact" when its inner raceway load is below this fraction of the
 # bearing's largest inner raceway load (docs/model.md, "Outputs").
@@ -248,7 +247,17 @@ class SolveResult:
         return out
 
 
-def build_result(contact: 'ContactModel', case: 'LoadCase', attempt: 'Attempt',
+class FinalState(Protocol):
+    """The state a solve ended in (``newton.Attempt`` is one), in core units."""
+
+    delta: NDArray[np.float64]
+    w: NDArray[np.float64]
+    status: SolveStatus
+    residual: float
+    evaluation: Any
+
+
+def build_result(contact: 'ContactModel', case: 'LoadCase', attempt: FinalState,
                  iterations: int, roller_iterations: int, solve_time: float,
                  evaluations: float, cache: Optional[WarmCache] = None) -> SolveResult:
     """Assemble a :class:`SolveResult` (SI) from the state a solve ended in (core units)."""
