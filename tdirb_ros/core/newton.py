@@ -71,8 +71,10 @@ SMALL_ROLLER_RESIDUAL = 2e-6
 # itself looks like being stuck.
 LOCK_AFTER = 3
 LOCK_BELOW = 1e-3
-# Stall rule of the nested Newton: < 10 % progress over STALL_SPAN iterations below 1e-3.
+# Stall rule of the nested Newton: the residual fell by less than 1 - STALL_RATIO over
+# STALL_SPAN iterations while below STALL_BELOW (edge rollers flipping contact state).
 STALL_SPAN = 5
+STALL_RATIO = 0.9
 STALL_BELOW = 1e-3
 # Cold start: free translations this far [mm] along the applied force, rollers at w = 0.
 COLD_START_MM = 0.03
@@ -381,7 +383,7 @@ def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOpti
             trust = max(trust * 0.5, TRUST_MIN)
         history.append(err)
         if len(history) > STALL_SPAN and err < STALL_BELOW \
-                and err > 0.9 * history[-STALL_SPAN - 1] and err < opts.stall_tolerance:
+                and err > STALL_RATIO * history[-STALL_SPAN - 1] and err < opts.stall_tolerance:
             w, ev, r_g, err, tight, held = ring_state(delta, w, 0.0)
             if err < opts.stall_tolerance:
                 status = SolveStatus.CONVERGED_STALLED
