@@ -30,6 +30,7 @@ paper's row M = 1), in-plane vectors ``(n, 3)`` as (r, z, rot), tangents ``(n, 3
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 import math
 
 import numpy as np
@@ -199,14 +200,29 @@ class ContactModel:
         self.cdl = g.c_slice * g.dl
         self.dcdl = 10.0 / 9.0 * self.cdl                   # slice tangent factor (S-14)
         self.moments = np.column_stack([np.ones_like(g.s_k), g.s_k, g.s_k ** 2])  # (n_s, 3)
-        crown_gap = g.h_k + g.clearance
-        self.gaps = np.concatenate([crown_gap, crown_gap, [g.flange_gap]])   # (2 n_s + 1,)
+        self.gaps = self._gaps(g.clearance)                   # (2 n_s + 1,)
         self.ones = np.ones((g.n_total, 1))                 # the ONE coefficient column
         # Hertz pressure squared per newton of slice load, Pa^2/N (p0 is sqrt(q) times its
         # square root), for the slice loads laid out (row, roller, contact, slice).
         r_eq = np.stack([g.r_eq_i, g.r_eq_o], axis=1)[:, None]          # (2, 1, 2, n_s)
         self.pressure_factor = (hertz_pressure(1.0 / g.dl, r_eq, g.e_star) * MPA_TO_PA) ** 2
         self.evaluated_rollers = 0
+
+    def _gaps(self, clearance):
+        """Return what every approach starts behind: crown drop + clearance, and the rib gap."""
+        g = self.geometry
+        crown_gap = g.h_k + clearance
+        return np.concatenate([crown_gap, crown_gap, [g.flange_gap]])
+
+    @contextmanager
+    def clearance(self, clearance_mm: float):
+        """Evaluate with another raceway clearance [mm] inside the ``with`` block."""
+        kept = self.gaps
+        self.gaps = self._gaps(clearance_mm)
+        try:
+            yield
+        finally:
+            self.gaps = kept
 
     def u(self, delta):
         """Inner-ring motion at every roller centre, u = T delta (S-10), (n, 3)."""
@@ -229,6 +245,23 @@ class ContactModel:
         outer_gen[:, 2] = -g.sign * (ev.slices[:, 1] @ g.s_k)
         outer_gen -= (g.mu * ev.q_o)[:, None] * g.f_o
         return self.t_flat_t @ outer_gen.reshape(-1)
+
+    def clearance_rates(self, ev: Evaluation):
+        """
+        Rates of the ring force and roller residual with the raceway clearance, per mm.
+
+        A larger clearance g lowers every raceway slice approach by as much, so dq/dg = -k for
+        every slice: dQ_c/dg = -sum k and dM_c/dg = -sum k s_k. Returns (d ring, d R_w), each
+        (n, 3), at the state ``ev`` (the slice tangents follow from its slice loads).
+        """
+        n = ev.slices.shape[0]
+        k = self.dcdl * np.power(ev.slices / self.cdl, 0.1)   # q = c dl d^(10/9) -> k(q)
+        coef = np.zeros((n, N_COEFFICIENTS))
+        sums = k @ self.moments[:, :2]                        # (n, 2, 2): sum k, sum k s
+        coef[:, Q_I], coef[:, M_I] = -sums[:, 0, 0], -sums[:, 0, 1]
+        coef[:, Q_O], coef[:, M_O] = -sums[:, 1, 0], -sums[:, 1, 1]
+        out = self.rollers.apply(2, coef)
+        return out[:, RING], out[:, R_W]
 
     def approaches(self, rs: RollerSet, d, w):
         """Return the raceway slice and rib approaches, unclipped (S-11): (n, 2, n_s), (n,)."""

@@ -65,7 +65,7 @@ FAST_ROLLER_REACH = 0.02
 # while their residuals add up to < SMALL_ROLLER_RESIDUAL x F_ref: 5x inside the tolerance of
 # the outer-ring balance check (1e-5 F_ref).
 SMALL_ROLLER_LOAD = 1e-4
-SMALL_ROLLER_RESIDUAL = 2e-6
+SMALL_ROLLER_RESIDUAL = 5e-6
 # A stuck light roller gets its tilt held from fast iteration LOCK_AFTER on and once the
 # scaled ring residual is below LOCK_BELOW: earlier, the residual jump of the new load case
 # itself looks like being stuck.
@@ -78,6 +78,9 @@ STALL_RATIO = 0.9
 STALL_BELOW = 1e-3
 # Cold start: free translations this far [mm] along the applied force, rollers at w = 0.
 COLD_START_MM = 0.03
+# Secant steps of the search for the ring motion that takes up a clearance (a few suffice: the
+# deepest approach is piecewise linear in the motion).
+PLAY_SECANT_STEPS = 6
 # Ring residual (scaled) below which rollers frozen at the slicing limit stay frozen.
 PERSISTENT_FREEZE_BELOW = 1e-4
 # Relative roller tolerance of an inexact ring trial: rollers are solved to this fraction of
@@ -95,6 +98,7 @@ class Attempt(NamedTuple):
     roller_iterations: int
     residual: float             # max scaled ring residual at (delta, w)
     evaluation: Evaluation      # the contact state at (delta, w), with tangents
+    lowest: float = math.inf    # the lowest ring residual on the way (nested Newton)
 
 
 class Scales(NamedTuple):
@@ -122,8 +126,14 @@ def scales(rollers: RollerSolver, loads, free) -> Scales:
     return Scales(f_ref, scale, np.where(free, 1.0 / scale, 0.0), tol_r, 10.0 * tol_r)
 
 
-def cold_start(rollers: RollerSolver, loads, free, prescribed):
-    """Return the cold start (delta, w): COLD_START_MM along the applied force, w = 0."""
+def cold_start(rollers: RollerSolver, loads, free, prescribed, take_up_play=True):
+    """
+    Return the cold start (delta, w): COLD_START_MM along the applied force, w = 0.
+
+    A bearing with play (raceway clearance > 0) would have no roller in contact there and so
+    no stiffness to step with: its ring moves further along the force until the rollers, in
+    their rest pose, touch as deeply as they would without the play (:func:`close_play`).
+    """
     delta = np.zeros(5)
     w = np.zeros((rollers.geometry.n_total, 3))
     force = np.where(free[:3], loads[:3], 0.0)
@@ -131,7 +141,40 @@ def cold_start(rollers: RollerSolver, loads, free, prescribed):
     if norm > 0.0:
         delta[:3] = COLD_START_MM * force / norm
     delta[~free] = prescribed[~free]
+    if take_up_play and rollers.geometry.clearance > 0.0 and norm > 0.0:
+        delta, w = close_play(rollers, delta, force / norm)
     return delta, w
+
+
+def close_play(rollers: RollerSolver, delta, direction):
+    """
+    Move the ring from ``delta`` along ``direction`` (3,) until the play is taken up.
+
+    With every roller in its rest pose both raceway approaches of a roller are reduced by the
+    clearance g exactly, so the deepest approach m(t) at a ring motion t along the direction is
+    that of the bearing without play minus g. The ring goes to where m(t) = m(0) + g, found by
+    secant steps (m is piecewise linear). Returns (delta, w) with the rollers in rest pose.
+    """
+    cm = rollers.contact
+    g = rollers.geometry.clearance
+
+    def deepest(t):
+        trial = delta.copy()
+        trial[:3] += t * direction
+        u = cm.u(trial)
+        w = rollers.rest_pose(u)
+        return float(cm.approaches(cm.rollers, u - w, w)[0].max()), trial, w
+
+    target = deepest(0.0)[0] + g
+    t_a, m_a = 0.0, target - g
+    t_b = g
+    m_b, trial, w = deepest(t_b)
+    for _ in range(PLAY_SECANT_STEPS):
+        if m_b == m_a or abs(m_b - target) <= 1e-3 * g:
+            break
+        t_a, m_a, t_b = t_b, m_b, t_b + (target - m_b) * (t_b - t_a) / (m_b - m_a)
+        m_b, trial, w = deepest(t_b)
+    return trial, w
 
 
 def joint_step(rollers: RollerSolver, ev, r_g, free, scale, limits, fixed=None, accepted=None,
@@ -216,7 +259,7 @@ def fast_newton(rollers: RollerSolver, loads, free, delta, w, target, opts: Solv
         # carry the friction couple has no moment equilibrium in reach: hold its tilt and
         # balance its forces only.
         if it >= LOCK_AFTER and err < LOCK_BELOW:
-            lock = (load >= sc.load_floor) & (load < small_load) \
+            lock = (load >= sc.load_floor) \
                 & (roller_err > sc.roller_tolerance) & (roller_err > 0.5 * previous_err) \
                 & ~locked
             if lock.any():
@@ -232,11 +275,15 @@ def fast_newton(rollers: RollerSolver, loads, free, delta, w, target, opts: Solv
             if unbalanced <= budget:
                 return Attempt(delta, w, SolveStatus.CONVERGED, it, it, err, ev)
             if not unconverged.any():
-                break        # only held tilts are left unbalanced: iterating cannot help
-        history.append(err)
-        # Give up when the residual stops falling (the nested Newton takes over) or accept a
-        # stall below the stall tolerance as the nested Newton does.
-        stalled = it >= FAST_SPAN and err > FAST_RATIO * history[-FAST_SPAN]
+                # Only held tilts are left unbalanced, beyond the budget: iterating cannot help.
+                return Attempt(delta, w, SolveStatus.UNRESOLVED_ROLLERS, it, it, err, ev)
+        heavy_left = float(roller_err[unconverged & ~small].sum())
+        history.append((err, heavy_left))
+        # Give up when neither the ring residual nor the heavy rollers' residual falls any more
+        # (the nested Newton takes over), or accept a stall below the stall tolerance as the
+        # nested Newton does. (A ring residual at its rounding floor still lets rollers settle.)
+        stalled = it >= FAST_SPAN and err > FAST_RATIO * history[-FAST_SPAN][0] \
+            and heavy_left >= FAST_RATIO * history[-FAST_SPAN][1]
         if stalled and err < opts.stall_tolerance and not moving \
                 and roller_err[unconverged].sum() + rollers.held_moment(ev, locked) <= budget:
             return Attempt(delta, w, SolveStatus.CONVERGED_STALLED, it, it, err, ev)
@@ -364,7 +411,7 @@ def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOpti
         accepted = False
         for _ in range(RING_HALVINGS):                       # Armijo on the max-norm
             trial = ring_state(delta + alpha * step, w + alpha * dw, err)
-            if trial[3] <= (1.0 - ARMIJO * alpha) * err:
+            if _l2(trial[2], sc.inverse) <= (1.0 - ARMIJO * alpha) * _l2(r_g, sc.inverse):
                 accepted = True
                 break
             alpha *= 0.5
@@ -388,4 +435,8 @@ def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOpti
             if err < opts.stall_tolerance:
                 status = SolveStatus.CONVERGED_STALLED
                 break
-    return Attempt(delta, w, status, iteration, roller_its, err, ev)
+    return Attempt(delta, w, status, iteration, roller_its, err, ev, min(history))
+
+
+def _l2(r_g, inverse) -> float:
+    return float(np.linalg.norm(r_g * inverse))

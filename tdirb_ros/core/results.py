@@ -66,6 +66,7 @@ class SolveStatus(enum.StrEnum):
     ROLLERS_NOT_CONVERGED = 'rollers_not_converged'
     TIME_LIMIT = 'time_limit'
     FAST_FAILED = 'fast_failed'
+    UNRESOLVED_ROLLERS = 'unresolved_rollers'
 
     @property
     def converged(self) -> bool:
@@ -88,6 +89,9 @@ _STATUS_MESSAGES = {
                                        'did not within the iteration limit',
     SolveStatus.TIME_LIMIT: 'not converged: the time limit was reached',
     SolveStatus.FAST_FAILED: 'not converged: the fast path gave up and nothing ran after it',
+    SolveStatus.UNRESOLVED_ROLLERS: 'not converged: the ring is balanced, but some rollers have '
+                                    'no moment equilibrium under the friction law at this '
+                                    'slicing (their tilts are held; more slices resolve them)',
 }
 
 

@@ -27,6 +27,7 @@ A solve tries strategies in order until one converges (docs/solver.md):
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Optional, Sequence
 
@@ -37,10 +38,10 @@ from .contact import ContactModel
 from .geometry import build_geometry
 from .linalg import solve_batched
 from .loadcase import LoadCase, SolverOptions
-from .newton import (cold_start, continuation, fast_newton, nested_newton,
-                     PERSISTENT_FREEZE_BELOW)
+from .newton import (cold_start, continuation, fast_newton, FAST_ROLLER_REACH, joint_step,
+                     nested_newton, PERSISTENT_FREEZE_BELOW, RING_STEP_LIMITS, scales)
 from .results import build_result, SolveResult, SolveState, SolveStatus, WarmCache
-from .rollers import RollerSolver
+from .rollers import clip_to_ring, RollerSolver
 from .units import DISPLACEMENT_TO_INTERNAL, LOAD_TO_INTERNAL
 
 # A warm start the fast path cannot bridge in one go is retried in this many equal steps
@@ -50,6 +51,12 @@ CONTINUATION_PARTS = 2
 # the rollers at the end), then hands over to the fast path: the nested Newton's own endgame
 # is where edge rollers crawl.
 COLD_HANDOFF = 1e-2
+# A bearing with play is solved without it first; the play is then opened in steps, halved on
+# a failure down to this share of the clearance (then the other strategies take over).
+MIN_PLAY_STEP = 1.0 / 64.0
+# The predictor across a step of the clearance may move the ring this far (mm, rad): a play
+# step of up to 0.2 mm on each raceway moves a loaded ring by about twice that.
+PLAY_LIMITS = 20.0 * RING_STEP_LIMITS
 
 
 class BearingModel:
@@ -102,60 +109,151 @@ class BearingModel:
         prescribed = np.array([0.0 if p is None else p for p in case.prescribed]) \
             * DISPLACEMENT_TO_INTERNAL
         previous = _warm_state(start, self.geometry.n_total)
+        if not loads.any() and not prescribed.any() and self.geometry.clearance >= 0.0:
+            # Nothing loads the bearing: the answer is the unloaded bearing, not whatever
+            # self-stressed state of the friction law a warm start would keep.
+            previous = None
         if previous is None:
             delta, w = cold_start(self.rollers, loads, free, prescribed)
         else:
             delta, w = previous[0].copy(), previous[1].copy()
             delta[~free] = prescribed[~free]
-        spent = np.zeros(2, dtype=int)         # outer and roller iterations of every strategy
+        log = _AttemptLog(delta, free)
         out = None
-        plans = [(delta, w, PERSISTENT_FREEZE_BELOW), (delta, w, 0.0)]
-        cold = None if previous is not None else (delta, w)
+
+        def settled():
+            return out is not None and (out.status.converged
+                                        or out.status is SolveStatus.TIME_LIMIT)
+
         if previous is not None:
-            # Strategy 1. The fast path starts from the previous state itself (old prescribed
-            # values) and moves the prescribed DOFs within its steps; the state's own final
-            # evaluation (same model, same point) saves the first one.
+            # 1. The fast path starts from the previous state itself (old prescribed values)
+            # and moves the prescribed DOFs within its steps; the state's own final evaluation
+            # (same model, same point) saves the first one.
             cache = start.cache if start.cache is not None \
                 and start.cache.geometry is self.geometry else None
-            out = fast_newton(self.rollers, loads, free, previous[0], w, delta, opts,
-                              cache and cache.evaluation)
-            spent += out[3:5]
+            out = log.add(fast_newton(self.rollers, loads, free, previous[0], w, delta, opts,
+                                      cache and cache.evaluation))
             if not out.status.converged and cache is not None \
                     and np.array_equal(cache.free, free):
-                out = continuation(self.rollers, loads, delta, free, previous[0], w, cache,
-                                   opts, CONTINUATION_PARTS)
-                spent += out[3:5]
-            if not out.status.converged:
-                # A warm state that defeated the fast path tends to mislead the nested Newton
-                # too, so the cold runs come first and the warm nested runs after them.
-                cold = cold_start(self.rollers, loads, free, prescribed)
-                plans.insert(0, (*cold, PERSISTENT_FREEZE_BELOW))
-        if not (out and (out.status.converged or out.status is SolveStatus.TIME_LIMIT)):
-            out = self._cold_handoff(loads, free, *cold, opts, t0)          # strategy 2
-            spent += out[3:5]
-        for plan_delta, plan_w, persist in plans:                          # strategy 3
-            if out.status.converged or out.status is SolveStatus.TIME_LIMIT:
-                break
-            out = nested_newton(self.rollers, loads, free, plan_delta, plan_w, opts, t0,
-                                persist)
-            spent += out[3:5]
+                out = log.add(continuation(self.rollers, loads, delta, free, previous[0], w,
+                                           cache, opts, CONTINUATION_PARTS))
+        cold = cold_start(self.rollers, loads, free, prescribed) if previous is not None \
+            else (delta, w)
+        if self.geometry.clearance > 0.0 and not settled():
+            # 2. A bearing with play: solved without it, then the play opened in steps.
+            opened, nearest = self._open_play(loads, free, prescribed, delta, opts, t0, log)
+            if opened is not None:
+                out = log.add(opened)
+            elif nearest is not None:
+                out = self._nested(loads, free, nearest, PERSISTENT_FREEZE_BELOW, delta, opts,
+                                   t0, log)[0]
+        rough_failed = False
+        if not settled():
+            # 3. From cold: the nested Newton to COLD_HANDOFF, the fast Newton from there.
+            out, rough_failed = self._cold_handoff(loads, free, *cold, opts, t0)
+            log.add(out)
+        # 4. The nested Newton to the end, from cold, then from the warm state (a warm state
+        # that defeated the fast path tends to mislead the nested Newton too); each with
+        # rollers frozen at the slicing limit kept frozen near convergence, then without.
+        # Not after an attempt ended with rollers that have no moment equilibrium at this
+        # slicing (UNRESOLVED_ROLLERS): a longer search does not give them one.
+        starts = [] if rough_failed else [cold]
+        if previous is not None:
+            starts.append((delta, w))
+        for start_state in starts:
+            lowest = 0.0
+            for persist in (PERSISTENT_FREEZE_BELOW, 0.0):
+                if settled() or lowest >= PERSISTENT_FREEZE_BELOW or log.unresolved:
+                    break          # (never kept frozen: the run without would be the same)
+                out, lowest = self._nested(loads, free, start_state, persist, delta, opts, t0,
+                                           log)
+        if not out.status.converged:
+            out = log.best(out.status) or out
+        spent = log.spent
         cache = WarmCache(self.geometry, out.evaluation, loads, free, out.delta.copy())
         evaluations = (self.contact.evaluated_rollers - evaluated0) / self.geometry.n_total
         return build_result(self.contact, case, out, int(spent[0]), int(spent[1]),
                             time.perf_counter() - t0, evaluations, cache)
 
+    def _nested(self, loads, free, start_state, persist, target, opts, t0, log):
+        """
+        Nested Newton from ``start_state``, finished by the fast path where rollers are left.
+
+        A ring the nested Newton balances whose rollers are not, the fast path finishes: it
+        can hold a tilt or accept edge rollers within their budget.
+
+        Returns (the attempt, the lowest ring residual of the nested run).
+        """
+        out = log.add(nested_newton(self.rollers, loads, free, *start_state, opts, t0,
+                                    persist))
+        lowest = out.lowest
+        if not out.status.converged and out.residual < opts.stall_tolerance:
+            out = log.add(fast_newton(self.rollers, loads, free, out.delta, out.w, target,
+                                      opts, out.evaluation))
+        return out, lowest
+
+    def _open_play(self, loads, free, prescribed, target, opts, t0, log):
+        """
+        Solve a bearing with play by solving it without, then opening the play in steps.
+
+        Without play every loaded roller touches from the start and the cold solve is robust;
+        each step of the clearance is a warm fast solve from the first-order prediction of the
+        one before, halved when it fails. Returns (the attempt at the full clearance or None,
+        and when that is None the prediction at full clearance from the widest play solved).
+        """
+        play = self.geometry.clearance
+        with self.contact.clearance(0.0):
+            out, _ = self._cold_handoff(loads, free, *cold_start(
+                self.rollers, loads, free, prescribed, take_up_play=False), opts, t0)
+        log.count(out)
+        if not out.status.converged:
+            return None, None
+        opened, step = 0.0, 1.0
+        while opened < 1.0 and step >= MIN_PLAY_STEP:
+            if opts.max_time_s is not None and time.perf_counter() - t0 > opts.max_time_s:
+                break
+            trial_share = min(1.0, opened + step)
+            delta, w = self._play_predictor(out, loads, free, (trial_share - opened) * play)
+            with self.contact.clearance(trial_share * play):
+                trial = fast_newton(self.rollers, loads, free, delta, w, target, opts)
+            log.count(trial)
+            if trial.status.converged:
+                out, opened, step = trial, trial_share, min(2.0 * step, 1.0)
+            else:
+                step *= 0.5
+        if opened == 1.0:
+            return out, None
+        return None, self._play_predictor(out, loads, free, (1.0 - opened) * play)
+
+    def _play_predictor(self, out, loads, free, more_play):
+        """First-order change of the solution ``out`` when the clearance grows by ``more_play``."""
+        ring_rate, roller_rate = self.contact.clearance_rates(out.evaluation)
+        ev = out.evaluation.subset(slice(None))
+        ev.residuals = np.stack([roller_rate, roller_rate], axis=1) * more_play
+        r_g = -(self.contact.t_flat_t @ ring_rate.reshape(-1)) * more_play
+        sc = scales(self.rollers, loads, free)
+        step, d_w, du, _ = joint_step(self.rollers, ev, r_g, free, sc.ring, PLAY_LIMITS)
+        return out.delta + step, out.w + clip_to_ring(du, d_w, FAST_ROLLER_REACH,
+                                                      0.5 * self.geometry.l_we)
+
     def _cold_handoff(self, loads, free, delta, w, opts, t0):
-        """Nested Newton from a cold start to COLD_HANDOFF, then the fast path from there."""
+        """
+        Nested Newton from a cold start to COLD_HANDOFF, then the fast path from there.
+
+        Returns (the attempt, whether the nested part itself failed: then a nested run from
+        the same start would repeat it).
+        """
         rough = nested_newton(self.rollers, loads, free, delta, w, SolverOptions(
             max_iterations=opts.max_iterations, tolerance=COLD_HANDOFF,
             stall_tolerance=COLD_HANDOFF, max_roller_iterations=opts.max_roller_iterations,
             max_time_s=opts.max_time_s), t0, PERSISTENT_FREEZE_BELOW, rough=True)
         if not rough.status.converged:
-            return rough
+            return rough, True
         out = fast_newton(self.rollers, loads, free, rough.delta, rough.w, delta, opts,
                           rough.evaluation)
         return out._replace(iterations=out.iterations + rough.iterations,
-                            roller_iterations=out.roller_iterations + rough.roller_iterations)
+                            roller_iterations=out.roller_iterations
+                            + rough.roller_iterations), False
 
     def ring_residual(self, delta_si: Sequence[float], loads_si: Sequence[float] = (0,) * 5,
                       start: Optional[SolveState] = None):
@@ -188,6 +286,38 @@ class BearingModel:
         m = ev.p + ev.p @ a_inv_p
         k_c = -cm.t_flat.T @ (m @ self.geometry.t_matrix).reshape(-1, 5)
         return loads + cm.ring_force(ev), k_c
+
+
+class _AttemptLog:
+    """The work of every strategy of one solve, and the attempts that ended at its case."""
+
+    def __init__(self, target, free):
+        self.target, self.free = target, free
+        self.spent = np.zeros(2, dtype=int)        # outer and roller iterations
+        self.finished = []
+        self.unresolved = 0
+
+    def count(self, attempt):
+        """Add an attempt's work only (it was at another problem, e.g. a smaller play)."""
+        self.spent += attempt[3:5]
+
+    def add(self, attempt):
+        """Add an attempt at this case (unless it stopped on its way to the prescription)."""
+        self.count(attempt)
+        if np.array_equal(attempt.delta[~self.free], self.target[~self.free]):
+            self.finished.append(attempt)
+        self.unresolved += attempt.status is SolveStatus.UNRESOLVED_ROLLERS
+        return attempt
+
+    def best(self, status):
+        """Return the lowest-residual attempt at this case, with ``status`` (why it ended)."""
+        if not self.finished:
+            return None
+        best = min(self.finished, key=lambda a: a.residual if a.residual == a.residual
+                   else math.inf)
+        if best.status is SolveStatus.UNRESOLVED_ROLLERS:
+            return best                 # that is why it is not converged, whatever ran after
+        return best._replace(status=status)
 
 
 def _warm_state(start: Optional[SolveState], n: int):
