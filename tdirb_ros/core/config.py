@@ -131,6 +131,15 @@ class BearingConfig:
                                  'Palmgren/Harris K1 = (3.84e-5)^(-10/9)')
     friction_coefficient: float = _num(0.20, '-', 0.0, 1.0,
                                        'mu_z,max calibrated to the paper case (a)')
+    friction_mobilisation_load_n: float = _num(
+        1000.0, 'N', 0.0, 1e7, 'our choice: under light bearing loads a roller carrying Q < Q_m '
+        'has the share 1 - (1 - Q/Q_m)^3 of the raceway friction (docs/model.md, Departures); '
+        "about the load at which a crowned roller's contact spans the 2 mu h_D its friction "
+        "couple needs; 0 = the paper's full mu always")
+    light_load_n: float = _num(
+        10e3, 'N', 0.0, 1e9, 'our choice: the bearing load (F_ref) below which friction '
+        'mobilisation applies, fully at no load, fading linearly to none at this load; the '
+        "paper's law has an equilibrium from about 3 kN on for the paper bearing")
     flange_contact_height_m: float = _num(0.025, 'm', 0.0, 1.0,
                                           '~0.6 x D_max/2, usual TRB practice')
     roller_end_radius_m: Optional[float] = _num(

@@ -104,7 +104,8 @@ class RollerSet:
     (an evaluation without tangents).
     """
 
-    __slots__ = ('approach_basis', 'response_basis', 'force_basis', 'b_f', 'per_row')
+    __slots__ = ('approach_basis', 'response_basis', 'force_basis', 'b_f', 'friction_terms',
+                 'per_row')
 
     def __init__(self, geo: Geometry):
         n, n_s = geo.n_total, geo.s_k.size
@@ -120,6 +121,8 @@ class RollerSet:
         self.response_basis = _response_basis(geo, a_i, a_o, e)
         self.force_basis = np.ascontiguousarray(self.response_basis[:, :, :R_W_BARE.stop])
         self.b_f = geo.b_f
+        # a_i, e, a_o, f_i, f_o per roller: what the friction mobilisation adds is built of them.
+        self.friction_terms = np.stack([a_i, e, a_o, geo.f_i, geo.f_o], axis=1)   # (n, 5, 3)
         # The bases differ only between the two rows (azimuth enters through T, not here):
         # for the whole bearing, one matmul per row instead of one per roller.
         z = n // 2
@@ -129,7 +132,7 @@ class RollerSet:
     def subset(self, idx) -> 'RollerSet':
         """Return the matrices of rollers ``idx`` (evaluated one matmul per roller)."""
         new = object.__new__(RollerSet)
-        for name in ('approach_basis', 'response_basis', 'force_basis', 'b_f'):
+        for name in ('approach_basis', 'response_basis', 'force_basis', 'b_f', 'friction_terms'):
             setattr(new, name, getattr(self, name)[idx])
         new.per_row = None
         return new
@@ -207,12 +210,37 @@ class ContactModel:
         r_eq = np.stack([g.r_eq_i, g.r_eq_o], axis=1)[:, None]          # (2, 1, 2, n_s)
         self.pressure_factor = (hertz_pressure(1.0 / g.dl, r_eq, g.e_star) * MPA_TO_PA) ** 2
         self.evaluated_rollers = 0
+        self.mobilisation = 0.0      # Q_m of the present solve, N (see light_load_mobilisation)
 
     def _gaps(self, clearance):
         """Return what every approach starts behind: crown drop + clearance, and the rib gap."""
         g = self.geometry
         crown_gap = g.h_k + clearance
         return np.concatenate([crown_gap, crown_gap, [g.flange_gap]])
+
+    def light_load_mobilisation(self, f_ref: float) -> float:
+        """
+        Return Q_m [N] for a bearing load F_ref: Q_m (1 - F_ref/F_light) below F_light, else 0.
+
+        The paper's friction law leaves a roller whose contact spans less than 2 mu h_D
+        without moment equilibrium; under light bearing loads every roller is such a roller.
+        There friction is mobilised with the roller load instead (:meth:`_mobilise`), fading
+        out linearly so that results stay continuous in the load.
+        """
+        g = self.geometry
+        if g.mu <= 0.0 or g.friction_mobilisation <= 0.0 or f_ref >= g.light_load:
+            return 0.0
+        return g.friction_mobilisation * (1.0 - f_ref / g.light_load)
+
+    @contextmanager
+    def mobilised_friction(self, q_m: float):
+        """Evaluate with the light-load friction mobilisation Q_m [N] inside the block."""
+        kept = self.mobilisation
+        self.mobilisation = q_m
+        try:
+            yield
+        finally:
+            self.mobilisation = kept
 
     @contextmanager
     def clearance(self, clearance_mm: float):
@@ -243,8 +271,15 @@ class ContactModel:
         outer_gen = np.empty((g.n_total, 3))
         outer_gen[:, :2] = g.n_o * ev.q_o[:, None]
         outer_gen[:, 2] = -g.sign * (ev.slices[:, 1] @ g.s_k)
-        outer_gen -= (g.mu * ev.q_o)[:, None] * g.f_o
+        outer_gen -= (g.mu * self.mobilised(ev.q_o) * ev.q_o)[:, None] * g.f_o
         return self.t_flat_t @ outer_gen.reshape(-1)
+
+    def mobilised(self, q):
+        """Share of the friction coefficient a contact carrying ``q`` [N] has (see _mobilise)."""
+        q_m = self.mobilisation
+        if q_m <= 0.0:
+            return np.ones_like(q)
+        return 1.0 - (1.0 - np.clip(q / q_m, 0.0, 1.0)) ** 3
 
     def clearance_rates(self, ev: Evaluation):
         """
@@ -308,10 +343,41 @@ class ContactModel:
         ev.q_i, ev.q_o, ev.q_f = moments[:, Q_I], moments[:, Q_O], q_f
         if not jacobian:
             ev.a = ev.p = None
-            return ev
-        ev.p = out[:, P].reshape(n, 3, 3)
-        ev.a = out[:, A].reshape(n, 3, 3)
+        else:
+            ev.p = out[:, P].reshape(n, 3, 3)
+            ev.a = out[:, A].reshape(n, 3, 3)
+        if self.mobilisation > 0.0:
+            self._mobilise(rs, ev, moments)
         return ev
+
+    def _mobilise(self, rs: RollerSet, ev: Evaluation, moments) -> None:
+        """
+        Replace the bases' full friction mu Q f by mu phi(Q) Q f, in place.
+
+        phi(Q) = 1 - (1 - Q/Q_m)^3 below Q_m and 1 above (smooth to the first derivative):
+        a contact carrying Q_m or more has the paper's full friction exactly. The difference
+        c(Q) = -mu Q (1 - x)^3, x = Q/Q_m, has the rate c'(Q) = -mu (1 - x)^2 (1 - 4 x), which
+        enters the tangents along grad Q_i = S0_i a_i + S1_i e and grad Q_o = S0_o a_o + S1_o e.
+        """
+        q_m, mu = self.mobilisation, self.geometry.mu
+        x = moments[:, (Q_I, Q_O)] / q_m                                # (n, 2)
+        light = (x > 0.0) & (x < 1.0)
+        if not light.any():
+            return
+        rest = np.where(light, 1.0 - x, 0.0)
+        c = -mu * moments[:, (Q_I, Q_O)] * rest ** 3                    # (n, 2)
+        terms = rs.friction_terms
+        a_i, e, a_o, f_i, f_o = (terms[:, k] for k in range(5))
+        ev.ring += c[:, :1] * f_i
+        ev.residuals += (c[:, :1] * f_i + c[:, 1:] * f_o)[:, None, :]
+        if ev.p is None:
+            return
+        rate = -mu * rest ** 2 * (1.0 - 4.0 * x)                        # (n, 2)
+        grad_i = moments[:, S_I[0], None] * a_i + moments[:, S_I[1], None] * e
+        grad_o = moments[:, S_O[0], None] * a_o + moments[:, S_O[1], None] * e
+        inner = (rate[:, 0, None] * f_i)[:, :, None] * grad_i[:, None, :]
+        ev.p += inner
+        ev.a += (rate[:, 1, None] * f_o)[:, :, None] * grad_o[:, None, :] - inner
 
 
 def hertz_pressure(line_load, r_eq, e_star):

@@ -82,6 +82,8 @@ class Geometry:
     mu0: float                  # flange force angle to the roller axis, rad
     c_f: float                  # flange constant, N/mm^1.5                     (S-8)
     mu: float                   # raceway friction coefficient                  (S-9)
+    friction_mobilisation: float  # Q_m of the light-load friction mobilisation, N (0 = off)
+    light_load: float             # bearing load F_ref below which it applies, N
     clearance: float            # g, mm
     flange_gap: float           # gap_f, mm
     # per roller (n = 2 Z)
@@ -208,7 +210,9 @@ def build_geometry(cfg: BearingConfig) -> Geometry:
         l_we=l_we, d_m=d_m, roller_length=roller_length, r_im=r_im, h_d=h_d, r_c=r_c,
         r_om=r_om, z_row=z_rows[0], apex_distance=apex, e_star=e_star, c_slice=c_slice,
         dl=dl, s_k=s_k, h_k=h_k, roller_end_radius=r_s, flange_height=h_f, mu0=mu0, c_f=c_f,
-        mu=cfg.friction_coefficient, clearance=cfg.raceway_clearance_m * M_TO_MM,
+        mu=cfg.friction_coefficient, friction_mobilisation=cfg.friction_mobilisation_load_n,
+        light_load=cfg.light_load_n,
+        clearance=cfg.raceway_clearance_m * M_TO_MM,
         flange_gap=cfg.flange_gap_m * M_TO_MM, psi=psi, sign=sign, n_i=n_i, n_o=n_o,
         b_f=b_f, f_i=f_i, f_o=f_o, t_matrix=t_matrix, r_eq_i=r_eq_i, r_eq_o=r_eq_o,
         k_reg=k_reg)

@@ -103,6 +103,7 @@ class WarmCache(NamedTuple):
     loads: NDArray[np.float64]    # the case's loads (N, N mm)
     free: NDArray[np.bool_]       # its load-controlled DOFs
     delta: NDArray[np.float64]    # the solution's ring displacement (prescriptions included)
+    mobilisation: float = 0.0     # the light-load friction mobilisation Q_m it was solved with
 
 
 @dataclass(frozen=True)

@@ -125,13 +125,16 @@ class RollerSolver:
         With Q_i ~ Q_o = Q, the moment row of S-12 asks M_o - M_i ~ 2 mu h_D Q of the raceway
         slices; those can give at most Q times the span between the outermost loaded slices.
         A roller whose contact spans less cannot balance the friction couple: its tilt is held
-        instead. Without friction every roller can balance.
+        instead. Without friction every roller can balance; with the light-load friction
+        mobilisation mu is the share its load mobilises.
         """
         g = self.geometry
         loaded = (ev.slices[idx] > 0.0).any(axis=1)                      # (k, n_s)
         span = np.where(loaded, g.s_k, -np.inf).max(axis=1) \
             - np.where(loaded, g.s_k, np.inf).min(axis=1)
-        return span < 2.0 * g.mu * g.h_d
+        mobilised = np.minimum(self.contact.mobilised(ev.q_i[idx]),
+                               self.contact.mobilised(ev.q_o[idx]))
+        return span < 2.0 * g.mu * mobilised * g.h_d
 
     # ------------------------------------------------------------------ roller Newton
     def equilibrate(self, u, w, tol, max_iterations, load_floor=0.0, frozen=None,

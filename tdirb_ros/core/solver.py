@@ -103,8 +103,14 @@ class BearingModel:
         """
         opts = options if options is not None else SolverOptions()
         t0 = time.perf_counter()
-        evaluated0 = self.contact.evaluated_rollers
         loads = np.array(case.loads) * LOAD_TO_INTERNAL
+        q_m = self.contact.light_load_mobilisation(scales(self.rollers, loads, case.free).f_ref)
+        with self.contact.mobilised_friction(q_m):
+            return self._solve(case, start, opts, t0, loads, q_m)
+
+    def _solve(self, case, start, opts, t0, loads, q_m) -> SolveResult:
+        """Run the strategies of :meth:`solve` (the friction mobilisation ``q_m`` is set)."""
+        evaluated0 = self.contact.evaluated_rollers
         free = case.free
         prescribed = np.array([0.0 if p is None else p for p in case.prescribed]) \
             * DISPLACEMENT_TO_INTERNAL
@@ -130,7 +136,8 @@ class BearingModel:
             # and moves the prescribed DOFs within its steps; the state's own final evaluation
             # (same model, same point) saves the first one.
             cache = start.cache if start.cache is not None \
-                and start.cache.geometry is self.geometry else None
+                and start.cache.geometry is self.geometry \
+                and start.cache.mobilisation == q_m else None
             out = log.add(fast_newton(self.rollers, loads, free, previous[0], w, delta, opts,
                                       cache and cache.evaluation))
             if not out.status.converged and cache is not None \
@@ -170,7 +177,7 @@ class BearingModel:
         if not out.status.converged:
             out = log.best(out.status) or out
         spent = log.spent
-        cache = WarmCache(self.geometry, out.evaluation, loads, free, out.delta.copy())
+        cache = WarmCache(self.geometry, out.evaluation, loads, free, out.delta.copy(), q_m)
         evaluations = (self.contact.evaluated_rollers - evaluated0) / self.geometry.n_total
         return build_result(self.contact, case, out, int(spent[0]), int(spent[1]),
                             time.perf_counter() - t0, evaluations, cache)

@@ -24,6 +24,8 @@ crown_factor: 0.00045  # [-] range 0..0.01; ISO/TS 16281 value for tapered rolle
 crown_design_load_n: 100000.0  # [N] range 0..1e+09; our choice: ~ peak roller load of paper case (a); used only by the lundberg and johns_gohar crowns
 stiffness_law: 'palmgren'  # one of palmgren|iso; Palmgren/Harris K1 = (3.84e-5)^(-10/9)
 friction_coefficient: 0.2  # [-] range 0..1; mu_z,max calibrated to the paper case (a)
+friction_mobilisation_load_n: 1000.0  # [N] range 0..1e+07; our choice: under light bearing loads a roller carrying Q < Q_m has the share 1 - (1 - Q/Q_m)^3 of the raceway friction (docs/model.md, Departures); about the load at which a crowned roller's contact spans the 2 mu h_D its friction couple needs; 0 = the paper's full mu always
+light_load_n: 10000.0  # [N] range 0..1e+09; our choice: the bearing load (F_ref) below which friction mobilisation applies, fully at no load, fading linearly to none at this load; the paper's law has an equilibrium from about 3 kN on for the paper bearing
 flange_contact_height_m: 0.025  # [m] range 0..1; ~0.6 x D_max/2, usual TRB practice
 roller_end_radius_m: null  # [m] range 0..1000; default 0.9 x (apex distance + L_r/2)
 flange_contact_constant: null  # [N/m^1.5] range 0..1e+30; default (4/3) E* sqrt(R_s), sphere on flat
