@@ -78,6 +78,18 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
                                      'that no attempt finishes is reported as not converged')
 
 
+# One solve of tdirb solve / batch / plot may take this long before it returns its best state
+# with status time_limit: 200x the slowest cold solve of the robustness sweeps here.
+CLI_MAX_SOLVE_TIME = 10.0
+
+
+def _add_time_bound(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--max-solve-time', type=_finite_float, default=CLI_MAX_SOLVE_TIME,
+                   metavar='S', help='wall-clock bound of one solve [s]; a solve that hits it '
+                                     'returns its best state with status time_limit (default '
+                                     '%(default)s)')
+
+
 class _Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line (``--help`` shows the usage)."""
 
@@ -99,6 +111,7 @@ def build_parser() -> argparse.ArgumentParser:
                     'output; a tilt not given is free and the moment is applied.')
     _add_load_options(solve)
     _add_model_options(solve)
+    _add_time_bound(solve)
     solve.add_argument('--json', action='store_true', help='print one JSON object (SI)')
     solve.add_argument('--slices', action='store_true',
                        help='with --json: include slice loads and pressures')
@@ -114,6 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
     batch.add_argument('cases', type=Path, metavar='CASES.csv')
     batch.add_argument('-o', '--output', type=Path, required=True, metavar='OUT.csv|OUT.jsonl')
     _add_model_options(batch)
+    _add_time_bound(batch)
     batch.add_argument('--keep-going', action='store_true',
                        help='write an error record for a bad row and go on (exit code 2 still '
                             'reports the bad rows)')
@@ -159,6 +173,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument('--namespace', default='', help='output namespace used by the replay')
     _add_load_options(plot)
     _add_model_options(plot)
+    _add_time_bound(plot)
     return parser
 
 
@@ -232,7 +247,13 @@ def _model(args) -> BearingModel:
 def _solve_args(model: BearingModel, args) -> SolveResult:
     case = LoadCase.from_components(args.fx, args.fy, args.fz, args.mx, args.my,
                                     tilt_x=args.tilt_x, tilt_y=args.tilt_y)
-    return model.solve(case, options=SolverOptions(max_iterations=args.max_iterations))
+    return model.solve(case, options=_solver_options(args))
+
+
+def _solver_options(args) -> SolverOptions:
+    if not args.max_solve_time > 0.0:
+        raise UsageError(f'--max-solve-time must be positive, not {args.max_solve_time:g}')
+    return SolverOptions(max_iterations=args.max_iterations, max_time_s=args.max_solve_time)
 
 
 def _run_solve(model: BearingModel, args) -> int:
@@ -444,7 +465,7 @@ def _run_batch(model: BearingModel, args) -> int:
         if csv_out:
             csv_out.writeheader()
         state = None
-        options = SolverOptions(max_iterations=args.max_iterations)
+        options = _solver_options(args)
         for item in read_cases(args.cases, args.keep_going):
             n_cases += 1
             result = None

@@ -116,6 +116,19 @@ print(json.dumps({'read': s.read, 'solved': s.solved, 'failed': s.failed,
 """
 
 
+def _robustness_section(cases_per_cell=200):
+    """Cold solves of seeded random cases for every setting (tools/robustness.py)."""
+    from .robustness import MAX_TIME_S, table
+    steal = StealMeter()
+    return ['', f'## Robustness (cold solves, {cases_per_cell} seeded cases per cell, '
+            f'{MAX_TIME_S:g} s bound per solve)', '',
+            'Loads: Fx U(100, 1500) kN, Fy U(+-300) kN, Fz U(+-800) kN; free tilt with |M| <= '
+            '400 kN m or prescribed |tilt| <= 4 mrad, in a random direction '
+            '(`python -m tools.robustness -n N`). Evaluations in whole-bearing equivalents; the '
+            'imbalance is the outer-ring check (tolerance 1e-5).', ''] \
+        + table(cases_per_cell) + ['', steal.line(), '']
+
+
 def _replay_section():
     """Replay throughput and peak memory, each replay in a fresh process."""
     import json
@@ -226,6 +239,7 @@ def main(argv=None) -> int:
         'leave or enter contact.',
         '',
     ]
+    lines += _robustness_section()
     lines += _replay_section()
     from .bench_node import node_section
     lines += node_section()

@@ -1,0 +1,145 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Every solve converges or says why, within a bound: seeded sweeps, light loads, chains."""
+
+import math
+
+import numpy as np
+import pytest
+
+from tdirb_ros.core import BearingConfig, BearingModel, LoadCase, SolverOptions, SolveStatus
+from tools.robustness import CELLS, outer_ring_imbalance, random_cases, sweep
+
+CASES_PER_CELL = 12
+# The worst cold solve of a sweep, in whole-bearing evaluations (machine-free). A bearing with
+# 100 um or more of play is solved without it first and the play opened in steps: each step
+# is a warm solve of its own, so those cells get a larger bound (measured: 368 at most).
+MAX_EVALUATIONS = 300
+MAX_EVALUATIONS_WITH_PLAY = 450
+
+
+@pytest.mark.parametrize('prescribed', [False, True], ids=['free', 'prescribed'])
+@pytest.mark.parametrize('name, overrides', CELLS, ids=[name for name, _ in CELLS])
+def test_seeded_sweep_converges_balanced_and_bounded(name, overrides, prescribed):
+    stats = sweep(overrides, random_cases(CASES_PER_CELL, prescribed))
+    assert stats.failed == 0, stats.statuses
+    # The outer-ring check (C5) holds on every solve: 1e-5 of F_ref.
+    assert max(stats.imbalance) <= 1e-5
+    play = overrides.get('raceway_clearance_m', 0.0) >= 100e-6
+    assert max(stats.evaluations) <= (MAX_EVALUATIONS_WITH_PLAY if play else MAX_EVALUATIONS)
+
+
+LIGHT = [{'fz': 1e3}, {'fx': 1e3}, {'fy': 1e3}, {'my': 1e3}, {'fz': 1.0}, {'fx': 1.0},
+         {'fx': 10.0, 'fz': 5.0}, {'mx': 1.0}, {'fx': 1e3, 'tilt_x': 0.0, 'tilt_y': 0.0}]
+
+
+@pytest.mark.parametrize('loads', LIGHT, ids=[str(kw) for kw in LIGHT])
+def test_light_loads_converge_in_milliseconds_of_work(paper_model, loads):
+    # Under the paper's friction law alone these ran into any time bound (1-8 thousand
+    # evaluations); the light-load friction mobilisation gives every roller an equilibrium.
+    r = paper_model.solve(LoadCase.from_components(**loads), options=SolverOptions(
+        max_time_s=5.0))
+    assert r.converged, r.status
+    assert r.evaluations <= 150
+    assert outer_ring_imbalance(paper_model, r) <= 1e-5
+
+
+def test_zero_load_from_a_warm_start_is_the_unloaded_bearing(paper_model):
+    # A warm chain down to zero once kept 29 rollers per row at ~89 N (a self-stressed state
+    # of the friction law); a cold solve gives 0.
+    state = None
+    for f in np.linspace(500e3, 0.0, 11):
+        r = paper_model.solve(LoadCase.from_components(fx=f, fz=0.3 * f), start=state)
+        assert r.converged
+        state = r.state
+    assert r.outer.max() == 0.0 and r.inner.max() == 0.0 and r.iterations <= 1
+
+
+def test_light_load_results_are_continuous_across_the_light_load(paper_model):
+    # The mobilisation fades out linearly to the light load (10 kN): solves just below and
+    # just above it agree to first order in the load step.
+    light = paper_model.config.light_load_n
+    below = paper_model.solve(LoadCase.from_components(fx=light * 0.999))
+    above = paper_model.solve(LoadCase.from_components(fx=light * 1.001))
+    assert below.converged and above.converged
+    assert abs(above.outer.max() - below.outer.max()) <= 0.01 * above.outer.max()
+
+
+EXAMPLES = [  # issue 10's reproducible examples: stuck or stalled before
+    ({}, (177843.6, 157723.6, -797569.9, 331679.5, 218899.0), None),
+    ({'friction_coefficient': 0.0}, (717241.5, -209878.6, -451313.8, -188075.0, 30596.5), None),
+    ({'friction_coefficient': 0.0}, (257e3, -295e3, -552e3, 176e3, -72e3), None),
+    ({}, (346910.9, 186225.3, -182779.8, -193339.6, 176414.7), None),
+    ({}, (377668.0, -200503.3, 308509.6, 0.0, 0.0), (2.26e-3, -2.05e-3)),
+]
+
+
+@pytest.mark.parametrize('overrides, loads, tilts', EXAMPLES)
+def test_the_reported_examples_converge(overrides, loads, tilts):
+    model = BearingModel(BearingConfig().with_overrides(overrides))
+    r = model.solve(LoadCase(loads, (None, None, None) + (tilts or (None, None))))
+    assert r.status is SolveStatus.CONVERGED and r.evaluations <= 60
+
+
+def test_the_first_example_matches_an_independent_solver():
+    # The issue's independent solver: peak Q_o about 170.6 kN at tilts about (2.0, 1.2) mrad.
+    r = BearingModel().solve(LoadCase(EXAMPLES[0][1]))
+    assert r.outer.max() == pytest.approx(170.6e3, rel=2e-3)
+    assert r.displacement[3:] == pytest.approx([2.0e-3, 1.2e-3], abs=0.1e-3)
+
+
+def _walk(n, seed, prescribed):
+    rng = np.random.default_rng(seed)
+    x, tilt, out = np.array([800e3, 0.0, 300e3, 0.0, 0.0]), np.zeros(2), []
+    for _ in range(n):
+        x += rng.normal(0.0, 1.0, 5) * [20e3, 10e3, 30e3, 10e3, 10e3]
+        x = np.clip(x, [50e3, -800e3, -800e3, -400e3, -400e3],
+                    [1500e3, 800e3, 800e3, 400e3, 400e3])
+        tilt = np.clip(tilt + rng.normal(0.0, 1e-4, 2), -4e-3, 4e-3)
+        out.append(LoadCase(tuple(x[:3]) + (0.0, 0.0), (None,) * 3 + tuple(tilt))
+                   if prescribed else LoadCase(tuple(x)))
+    return out
+
+
+@pytest.mark.parametrize('chain', ['axial reversal', 'walk free', 'walk prescribed'])
+def test_warm_chains_converge(paper_model, chain):
+    if chain == 'axial reversal':
+        cases = [LoadCase.from_components(fx=500e3, fz=fz) for fz in np.linspace(8e5, -8e5, 41)]
+    else:
+        cases = _walk(80, 5, prescribed=chain.endswith('prescribed'))
+    state = None
+    for case in cases:
+        r = paper_model.solve(case, start=state)
+        assert r.converged, (case, r.status)
+        assert r.evaluations <= MAX_EVALUATIONS
+        state = r.state
+
+
+def test_without_friction_warm_and_cold_agree_to_1e_5_of_the_peak():
+    model = BearingModel(BearingConfig().with_overrides({'friction_coefficient': 0.0}))
+    state = None
+    for case in _walk(40, 11, prescribed=False):
+        warm = model.solve(case, start=state)
+        cold = model.solve(case)
+        state = warm.state
+        for a, b in ((warm.inner, cold.inner), (warm.outer, cold.outer)):
+            assert np.max(np.abs(a - b)) <= 1e-5 * cold.outer.max()
+
+
+def test_a_solve_out_of_time_returns_its_best_state_saying_so(paper_model):
+    case = LoadCase.from_components(fx=1090e3, fz=550e3, tilt_x=0.0, tilt_y=4e-3)
+    r = paper_model.solve(case, options=SolverOptions(max_time_s=1e-9))
+    assert r.status is SolveStatus.TIME_LIMIT and not r.converged
+    assert math.isfinite(r.residual) and r.residual > 0.0

@@ -1,0 +1,147 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Seeded robustness sweeps of cold solves: every setting the tool accepts, free and prescribed
+tilt, as a new user would try them (``make bench`` runs 200 cases per cell, the tests fewer).
+
+Loads per case: Fx U(100, 1500) kN, Fy U(-300, 300) kN, Fz U(-800, 800) kN, and either a free
+tilt with |M| <= 400 kN m in a random direction or a prescribed |tilt| <= 4 mrad.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass, field
+import math
+import sys
+import time
+from typing import Dict, List, Tuple
+
+import numpy as np
+
+from tdirb_ros.core import BearingConfig, BearingModel, LoadCase, SolverOptions
+
+SEED = 20261215
+# Wall-clock bound of one solve in the sweeps: a solve that needs more is a failure to report.
+MAX_TIME_S = 2.0
+CELLS: Tuple[Tuple[str, Dict], ...] = (
+    ('defaults', {}),
+    ('friction 0', {'friction_coefficient': 0.0}),
+    ('crown lundberg', {'crown_profile': 'lundberg'}),
+    ('crown johns_gohar', {'crown_profile': 'johns_gohar'}),
+    ('crown flat', {'crown_profile': 'flat'}),
+    ('slices 10', {'slices': 10}),
+    ('slices 60', {'slices': 60}),
+    ('clearance 10 um', {'raceway_clearance_m': 10e-6}),
+    ('clearance 50 um', {'raceway_clearance_m': 50e-6}),
+    ('clearance 100 um', {'raceway_clearance_m': 100e-6}),
+    ('clearance 200 um', {'raceway_clearance_m': 200e-6}),
+    ('preload -50 um', {'raceway_clearance_m': -50e-6}),
+    ('arrangement O', {'arrangement': 'O'}),
+)
+
+
+def random_cases(n: int, prescribed: bool, seed: int = SEED) -> List[LoadCase]:
+    """Return ``n`` seeded load cases (see the module docstring)."""
+    rng = np.random.default_rng(seed + int(prescribed))
+    cases = []
+    for _ in range(n):
+        fx, fy, fz = rng.uniform(100e3, 1500e3), rng.uniform(-300e3, 300e3), \
+            rng.uniform(-800e3, 800e3)
+        angle = rng.uniform(0.0, 2.0 * math.pi)
+        if prescribed:
+            tilt = rng.uniform(0.0, 4e-3)
+            cases.append(LoadCase.from_components(fx=fx, fy=fy, fz=fz,
+                                                  tilt_x=tilt * math.cos(angle),
+                                                  tilt_y=tilt * math.sin(angle)))
+        else:
+            moment = rng.uniform(0.0, 400e3)
+            cases.append(LoadCase.from_components(fx=fx, fy=fy, fz=fz,
+                                                  mx=moment * math.cos(angle),
+                                                  my=moment * math.sin(angle)))
+    return cases
+
+
+@dataclass
+class CellStats:
+    """What one cell of a sweep measured."""
+
+    statuses: List[str] = field(default_factory=list)
+    evaluations: List[float] = field(default_factory=list)
+    times: List[float] = field(default_factory=list)
+    imbalance: List[float] = field(default_factory=list)   # outer-ring check / F_ref
+
+    @property
+    def failed(self) -> int:
+        """Return how many solves did not converge."""
+        return sum(not s.startswith('converged') for s in self.statuses)
+
+
+def outer_ring_imbalance(model: BearingModel, result) -> float:
+    """Return max |outer-ring reaction - load| over F_ref (moments over the pitch radius)."""
+    r_c = model.geometry.r_c * 1e-3
+    scale = np.array([1.0, 1.0, 1.0, 1.0 / r_c, 1.0 / r_c])
+    f_ref = max(float(np.linalg.norm(result.load[:3])),
+                float(np.hypot(*result.load[3:])) / r_c, 1e3)
+    return float(np.max(np.abs((result.outer_ring_reaction - result.load) * scale))) / f_ref
+
+
+def sweep(overrides: Dict, cases: List[LoadCase], max_time_s: float = MAX_TIME_S) -> CellStats:
+    """Solve every case cold on a model with ``overrides``; return what was measured."""
+    model = BearingModel(BearingConfig().with_overrides(overrides))
+    stats = CellStats()
+    options = SolverOptions(max_time_s=max_time_s)
+    for case in cases:
+        result = model.solve(case, options=options)
+        stats.statuses.append(str(result.status))
+        stats.evaluations.append(result.evaluations)
+        stats.times.append(result.solve_time)
+        if result.converged:
+            stats.imbalance.append(outer_ring_imbalance(model, result))
+    return stats
+
+
+def table(n: int, out=sys.stderr) -> List[str]:
+    """Return the markdown robustness table of every cell, ``n`` cases per cell and tilt mode."""
+    lines = ['| setting | tilt | cases | not converged | median / p99 / max evaluations | '
+             'median / max time ms | worst outer-ring imbalance / F_ref |',
+             '|---|---|---|---|---|---|---|']
+    for name, overrides in CELLS:
+        for prescribed in (False, True):
+            stats = sweep(overrides, random_cases(n, prescribed))
+            ev, t = np.array(stats.evaluations), np.array(stats.times) * 1e3
+            reasons = sorted({s for s in stats.statuses if not s.startswith('converged')})
+            failed = f'{stats.failed}' + (f' ({", ".join(reasons)})' if reasons else '')
+            lines.append(f'| {name} | {"prescribed" if prescribed else "free"} | {n} | '
+                         f'{failed} | {np.median(ev):.0f} / {np.percentile(ev, 99):.0f} / '
+                         f'{ev.max():.0f} | {np.median(t):.1f} / {t.max():.0f} | '
+                         f'{max(stats.imbalance, default=0.0):.1e} |')
+            print(lines[-1], file=out, flush=True)
+    return lines
+
+
+def main(argv=None) -> int:
+    """Print the robustness table."""
+    parser = argparse.ArgumentParser(prog='python -m tools.robustness', description=__doc__)
+    parser.add_argument('-n', type=int, default=200, help='cases per cell (default 200)')
+    args = parser.parse_args(argv)
+    t0 = time.perf_counter()
+    print('\n'.join(table(args.n, out=open('/dev/null', 'w'))))
+    print(f'({time.perf_counter() - t0:.0f} s)')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
