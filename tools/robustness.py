@@ -13,8 +13,10 @@
 # limitations under the License.
 
 """
-Seeded robustness sweeps of cold solves: every setting the tool accepts, free and prescribed
-tilt, as a new user would try them (``make bench`` runs 200 cases per cell, the tests fewer).
+Seeded robustness sweeps of cold solves over every setting the tool accepts.
+
+Free and prescribed tilt, as a new user would try them (``make bench`` runs 200 cases per
+cell, the tests fewer).
 
 Loads per case: Fx U(100, 1500) kN, Fy U(-300, 300) kN, Fz U(-800, 800) kN, and either a free
 tilt with |M| <= 400 kN m in a random direction or a prescribed |tilt| <= 4 mrad.
@@ -23,6 +25,7 @@ tilt with |M| <= 400 kN m in a random direction or a prescribed |tilt| <= 4 mrad
 from __future__ import annotations
 
 import argparse
+import io
 from dataclasses import dataclass, field
 import math
 import sys
@@ -138,7 +141,7 @@ def main(argv=None) -> int:
     parser.add_argument('-n', type=int, default=200, help='cases per cell (default 200)')
     args = parser.parse_args(argv)
     t0 = time.perf_counter()
-    print('\n'.join(table(args.n, out=open('/dev/null', 'w'))))
+    print('\n'.join(table(args.n, out=io.StringIO())))
     print(f'({time.perf_counter() - t0:.0f} s)')
     return 0
 
