@@ -25,8 +25,8 @@ tilt with |M| <= 400 kN m in a random direction or a prescribed |tilt| <= 4 mrad
 from __future__ import annotations
 
 import argparse
-import io
 from dataclasses import dataclass, field
+import io
 import math
 import sys
 import time
