@@ -37,7 +37,9 @@ from rosbags.interfaces import QosTime
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.serde import SerdeError
 from rosbags.typesys import get_typestore, Stores
+import yaml
 
+from . import __version__
 from .core import BearingModel
 from .messages import misalignment_sample, wrench_sample, WrenchSample
 from .monitor import MonitorCore
@@ -62,6 +64,9 @@ INFINITE = QosTime(sec=0x7FFFFFFF, nsec=0xFFFFFFFF)   # rosbag2's "infinite" dur
 OUTPUT_QOS = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE,
                  INFINITE, INFINITE, QosLiveliness.AUTOMATIC, INFINITE, False)
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+# The custom_data key in metadata.yaml that marks a bag this tool wrote (only such a bag is
+# ever replaced by --overwrite).
+MARK_KEY = 'tdirb_replay'
 # Offline, accuracy beats latency: a solve may take this long [s] before it counts as failed
 # (the live node's default is MonitorSettings.max_solve_time = 0.05 s).
 OFFLINE_MAX_SOLVE_TIME = 5.0
@@ -115,12 +120,13 @@ def replay(input_bag: Path, output_bag: Path, model: BearingModel,
         raise ReplayError(f'--storage must be mcap or sqlite3, not {storage!r}')
     if not input_bag.exists():
         raise ReplayError(f'input bag {input_bag} does not exist')
-    if output_bag.resolve() == input_bag.resolve():
-        raise ReplayError('the output bag must not be the input bag')
-    if output_bag.exists() and not overwrite:
-        raise ReplayError(f'output {output_bag} exists (use --overwrite to replace it)')
+    check_target(input_bag, output_bag, overwrite)
+    if partial:
+        check_target(input_bag, partial_path(output_bag), overwrite=True)
     if not output_bag.parent.resolve().is_dir():
         raise ReplayError(f'output directory {output_bag.parent} does not exist')
+    if not os.access(output_bag.parent.resolve(), os.W_OK):
+        raise ReplayError(f'output directory {output_bag.parent} is not writable')
     summary = ReplaySummary()
     t0 = time.perf_counter()
     try:
@@ -151,8 +157,9 @@ def replay(input_bag: Path, output_bag: Path, model: BearingModel,
         reader.close()
         kept = ''
         if partial and summary.read:
-            target = output_bag.with_name(output_bag.name + '.partial')
-            shutil.rmtree(target, ignore_errors=True)
+            target = partial_path(output_bag)
+            if target.exists():
+                shutil.rmtree(target)              # checked above: a bag this tool wrote
             os.replace(tmp, target)
             kept = f'; kept what was solved as {target}'
         shutil.rmtree(tmp_parent, ignore_errors=True)
@@ -163,6 +170,43 @@ def replay(input_bag: Path, output_bag: Path, model: BearingModel,
     shutil.rmtree(tmp_parent, ignore_errors=True)
     summary.elapsed = time.perf_counter() - t0
     return summary
+
+
+def partial_path(output_bag: Path) -> Path:
+    """Where ``--partial`` keeps what was solved of a bag that could not be read to the end."""
+    return output_bag.with_name(output_bag.name + '.partial')
+
+
+def written_by_replay(path: Path) -> bool:
+    """Whether ``path`` is a bag this tool wrote (its metadata carries MARK_KEY)."""
+    try:
+        meta = yaml.safe_load((path / 'metadata.yaml').read_text())
+        return MARK_KEY in meta['rosbag2_bagfile_information']['custom_data']
+    except (OSError, yaml.YAMLError, KeyError, TypeError):
+        return False
+
+
+def check_target(input_bag: Path, output_bag: Path, overwrite: bool) -> None:
+    """
+    Refuse an output that could cost data: the input itself, anything holding it or inside it.
+
+    An existing output is replaced only with ``overwrite`` and only when it is a bag this tool
+    wrote (marked in its metadata): never a folder of other files.
+    """
+    source, target = input_bag.resolve(), output_bag.resolve()
+    if source == target or source.is_relative_to(target):
+        raise ReplayError(f'output {output_bag} would contain the input {input_bag}: choose '
+                          'another output')
+    if target.is_relative_to(source):
+        raise ReplayError(f'output {output_bag} lies inside the input {input_bag}: choose '
+                          'another output')
+    if output_bag.exists() or output_bag.is_symlink():
+        if not overwrite:
+            raise ReplayError(f'output {output_bag} exists (use --overwrite to replace it)')
+        if not written_by_replay(output_bag):
+            raise ReplayError(f'output {output_bag} exists and is not a bag written by tdirb '
+                              'replay: it is left alone (remove it yourself or choose another '
+                              'output)')
 
 
 def _check_topics(reader, input_bag, wrench_topic, misalignment_topic):
@@ -184,9 +228,11 @@ def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_to
          namespace, progress):
     """Copy and solve; return None, or the exception that stopped the reading of the bag."""
     copies = {}
+    writer.set_custom_data(MARK_KEY, __version__)
     for conn in reader.connections:
         copies[conn.id] = writer.add_connection(
-            conn.topic, conn.msgtype, msgdef=conn.msgdef.data, rihs01=conn.digest,
+            conn.topic, conn.msgtype, msgdef=conn.msgdef.data,
+            rihs01=conn.digest or _type_hash(conn),
             serialization_format=conn.ext.serialization_format,
             offered_qos_profiles=conn.ext.offered_qos_profiles)
     outputs = {name: writer.add_connection(output_topic(namespace, name), ARRAY_TYPE,
@@ -249,6 +295,16 @@ def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_to
         emit(now_s)
     emit(float('inf'), flush=True)
     return None
+
+
+def _type_hash(conn) -> str:
+    """Return the RIHS01 type hash of a connection whose storage did not record one."""
+    try:
+        return TYPESTORE.hash_rihs01(conn.msgtype)
+    except Exception as err:     # a type the Jazzy typestore does not know
+        raise ReplayError(f'{conn.topic}: the bag has no type hash for {conn.msgtype} and it is '
+                          'not a Jazzy type; replay the bag directory (with its metadata.yaml) '
+                          'instead') from err
 
 
 def _move_into_place(tmp: Path, target: Path) -> None:

@@ -27,6 +27,8 @@ import json
 import math
 import os
 from pathlib import Path
+import re
+import signal
 import sys
 from typing import Iterator, Optional, Sequence
 
@@ -35,18 +37,20 @@ from .bag_replay import OFFLINE_MAX_SOLVE_TIME, replay, ReplayError, terminal_pr
 from .core import (BearingModel, ConfigError, InputError, load_config, LoadCase,
                    parse_overrides, SolveResult, SolverOptions)
 from .core.newton import FAST_ITERATIONS
-from .settings import MONITOR_PARAMETERS, monitor_settings, MonitorSettings
+from .settings import BY_NAME, MONITOR_PARAMETERS, monitor_settings, MonitorSettings
 
 EXIT_OK, EXIT_NOT_CONVERGED, EXIT_BAD_INPUT = 0, 1, 2
 CASE_COLUMNS = ('fx', 'fy', 'fz', 'mx', 'my', 'tilt_x', 'tilt_y')
 OPTIONAL_COLUMNS = ('stamp',)
+# The batch summary, SI with the unit in each name (angles in rad, as in the JSON).
+DISPLACEMENT_COLUMNS = ('x_m', 'y_m', 'z_m', 'tilt_x_rad', 'tilt_y_rad')
+LOAD_COLUMNS = ('fx_n', 'fy_n', 'fz_n', 'mx_nm', 'my_nm')
+ROW_COLUMNS = ('max_load_n', 'max_load_azimuth_rad', 'max_flange_load_n', 'max_pressure_pa',
+               'loaded_rollers', 'non_contact_arc_rad')
 SUMMARY_COLUMNS = (
-    'case', 'stamp', 'converged', 'status', 'iterations', 'residual',
-    'x', 'y', 'z', 'tilt_x', 'tilt_y', 'fx', 'fy', 'fz', 'mx', 'my',
-    'row1_max_load', 'row1_max_load_azimuth', 'row1_max_flange_load', 'row1_max_pressure',
-    'row1_loaded_rollers', 'row1_non_contact_arc',
-    'row2_max_load', 'row2_max_load_azimuth', 'row2_max_flange_load', 'row2_max_pressure',
-    'row2_loaded_rollers', 'row2_non_contact_arc', 'error')
+    ('case', 'stamp', 'converged', 'status', 'iterations', 'evaluations', 'residual')
+    + DISPLACEMENT_COLUMNS + LOAD_COLUMNS + tuple(f'row{k}_{c}' for k in (1, 2)
+                                                  for c in ROW_COLUMNS) + ('error',))
 
 
 class UsageError(Exception):
@@ -78,6 +82,7 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
                                      'that no attempt finishes is reported as not converged')
 
 
+NEGATIVE_NUMBER = re.compile(r'^-(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?$')
 # One solve of tdirb solve / batch / plot may take this long before it returns its best state
 # with status time_limit: 200x the slowest cold solve of the robustness sweeps here.
 CLI_MAX_SOLVE_TIME = 10.0
@@ -91,7 +96,16 @@ def _add_time_bound(p: argparse.ArgumentParser) -> None:
 
 
 class _Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line (``--help`` shows the usage)."""
+    """
+    An argument parser whose errors are one line (``--help`` shows the usage).
+
+    Negative numbers with an exponent (``--fz -350e3``) are values, not options: argparse's own
+    test only knows ``-350`` and ``-3.5``.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message):
         self.exit(EXIT_BAD_INPUT, f'{self.prog}: error: {message}\n')
@@ -128,6 +142,7 @@ def build_parser() -> argparse.ArgumentParser:
     batch.add_argument('-o', '--output', type=Path, required=True, metavar='OUT.csv|OUT.jsonl')
     _add_model_options(batch)
     _add_time_bound(batch)
+    batch.add_argument('--overwrite', action='store_true', help='replace an existing output')
     batch.add_argument('--keep-going', action='store_true',
                        help='write an error record for a bad row and go on (exit code 2 still '
                             'reports the bad rows)')
@@ -220,9 +235,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as stop:           # argparse already printed one line of usage error
         return EXIT_OK if stop.code == 0 else EXIT_BAD_INPUT
+    signal.signal(signal.SIGTERM, _interrupt)     # a stop is a stop: temporaries are removed
+    if hasattr(signal, 'SIGHUP'):
+        signal.signal(signal.SIGHUP, _interrupt)
     try:
         if args.command == 'play':
             return _run_play(args)
+        if getattr(args, 'slices', False) and not args.json:
+            raise UsageError('--slices adds slice loads to the JSON: use it with --json')
         model = _model(args)
         if args.command == 'solve':
             return _run_solve(model, args)
@@ -234,9 +254,24 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except (UsageError, ConfigError, InputError, ReplayError) as err:
         print(f'tdirb {args.command}: error: {err}', file=sys.stderr)
         return EXIT_BAD_INPUT
+    except OSError as err:        # unreadable input, unwritable output: name the file
+        where = f'{err.filename}: ' if err.filename else ''
+        print(f'tdirb {args.command}: error: {where}{err.strerror or err}', file=sys.stderr)
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print(f'tdirb {args.command}: interrupted', file=sys.stderr)
         return 130
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+def _check_iterations(args) -> None:
+    """One rule for --max-iterations everywhere: the node parameter's range."""
+    problem = BY_NAME['max_iterations'].problem(args.max_iterations)
+    if problem:
+        raise UsageError(problem.replace('max_iterations', '--max-iterations'))
 
 
 def _model(args) -> BearingModel:
@@ -253,6 +288,7 @@ def _solve_args(model: BearingModel, args) -> SolveResult:
 def _solver_options(args) -> SolverOptions:
     if not args.max_solve_time > 0.0:
         raise UsageError(f'--max-solve-time must be positive, not {args.max_solve_time:g}')
+    _check_iterations(args)
     return SolverOptions(max_iterations=args.max_iterations, max_time_s=args.max_solve_time)
 
 
@@ -376,29 +412,38 @@ def read_cases(path: Path, keep_going: bool) -> Iterator[_Case]:
     which case the row is yielded with ``error`` set.
     """
     try:
-        handle = open(path, newline='')
+        handle = open(path, newline='', encoding='utf-8-sig')    # an Excel BOM is no column
     except OSError as err:
         raise UsageError(f'cannot read {path}: {err.strerror}') from err
-    with handle:
-        reader = csv.DictReader(handle)
-        if reader.fieldnames is None:
-            raise UsageError(f'{path}: empty file (expected a header with '
-                             f'{", ".join(CASE_COLUMNS)})')
-        header = [h.strip() for h in reader.fieldnames]
-        unknown = [h for h in header if h not in CASE_COLUMNS + OPTIONAL_COLUMNS]
-        if unknown:
-            raise UsageError(f'{path}:1: unknown column {unknown[0]!r} (allowed: '
-                             f'{", ".join(CASE_COLUMNS + OPTIONAL_COLUMNS)})')
-        reader.fieldnames = header
-        for index, row in enumerate(reader):
-            line = reader.line_num
-            try:
-                yield _Case(index, line, row.get('stamp'), _parse_row(row))
-            except (ValueError, InputError) as err:
-                message = f'{path}:{line}: {err}'
-                if not keep_going:
-                    raise UsageError(message) from err
-                yield _Case(index, line, row.get('stamp'), error=message)
+    try:
+        with handle:
+            yield from _cases(path, handle, keep_going)
+    except UnicodeDecodeError as err:
+        raise UsageError(f'{path}: not UTF-8 text (byte {err.start} of the file); save it as '
+                         'UTF-8 CSV') from err
+
+
+def _cases(path, handle, keep_going):
+    """Yield the cases of an open CSV (see :func:`read_cases`)."""
+    reader = csv.DictReader(handle)
+    if reader.fieldnames is None:
+        raise UsageError(f'{path}: empty file (expected a header with '
+                         f'{", ".join(CASE_COLUMNS)})')
+    header = [h.strip() for h in reader.fieldnames]
+    unknown = [h for h in header if h not in CASE_COLUMNS + OPTIONAL_COLUMNS]
+    if unknown:
+        raise UsageError(f'{path}:1: unknown column {unknown[0]!r} (allowed: '
+                         f'{", ".join(CASE_COLUMNS + OPTIONAL_COLUMNS)})')
+    reader.fieldnames = header
+    for index, row in enumerate(reader):
+        line = reader.line_num
+        try:
+            yield _Case(index, line, row.get('stamp'), _parse_row(row))
+        except (ValueError, InputError) as err:
+            message = f'{path}:{line}: {err}'
+            if not keep_going:
+                raise UsageError(message) from err
+            yield _Case(index, line, row.get('stamp'), error=message)
 
 
 def _parse_row(row) -> LoadCase:
@@ -429,20 +474,18 @@ def summary_row(index: int, stamp, result: Optional[SolveResult], error: str = '
     if result is None:
         row.update(converged=False, status='input_error')
         return row
-    row.update(converged=result.converged, status=result.status, iterations=result.iterations,
+    row.update(converged=result.converged, status=str(result.status),
+               iterations=result.iterations, evaluations=f'{result.evaluations:.2f}',
                residual=f'{result.residual:.3e}')
-    for k, v in zip(('x', 'y', 'z', 'tilt_x', 'tilt_y'), result.displacement):
+    for k, v in zip(DISPLACEMENT_COLUMNS, result.displacement):
         row[k] = repr(float(v))
-    for k, v in zip(('fx', 'fy', 'fz', 'mx', 'my'), result.load):
+    for k, v in zip(LOAD_COLUMNS, result.load):
         row[k] = repr(float(v))
     for r in result.rows:
-        p = f'row{r.row}_'
-        row[p + 'max_load'] = repr(r.max_load)
-        row[p + 'max_load_azimuth'] = repr(r.max_load_azimuth)
-        row[p + 'max_flange_load'] = repr(r.max_flange_load)
-        row[p + 'max_pressure'] = repr(r.max_pressure)
-        row[p + 'loaded_rollers'] = r.loaded_rollers
-        row[p + 'non_contact_arc'] = repr(r.non_contact_arc)
+        values = (r.max_load, r.max_load_azimuth, r.max_flange_load, r.max_pressure,
+                  r.loaded_rollers, r.non_contact_arc)
+        for column, value in zip(ROW_COLUMNS, values):
+            row[f'row{r.row}_{column}'] = value if isinstance(value, int) else repr(value)
     return row
 
 
@@ -458,6 +501,14 @@ def _run_batch(model: BearingModel, args) -> int:
     directory = args.output.parent if str(args.output.parent) else Path('.')
     if not directory.is_dir():
         raise UsageError(f'output directory {directory} does not exist')
+    if not os.access(directory, os.W_OK):
+        raise UsageError(f'output directory {directory} is not writable')
+    if args.output.is_dir():
+        raise UsageError(f'output {args.output} is a directory: name a .csv or .jsonl file')
+    if args.output.exists() and args.cases.exists() and args.output.samefile(args.cases):
+        raise UsageError(f'output {args.output} is the input: choose another output')
+    if args.output.exists() and not args.overwrite:
+        raise UsageError(f'output {args.output} exists (use --overwrite to replace it)')
     show_progress = sys.stderr.isatty()
     n_bad_input = n_not_converged = n_cases = 0
     with atomic_path(args.output) as tmp, open(tmp, 'w', newline='') as out:

@@ -50,40 +50,52 @@ def play(bag: Path, topics: Sequence[str], rate: float = 1.0, loop: bool = False
     """Publish ``topics`` of ``bag`` at ``rate`` x recorded speed; return messages published."""
     if not rate > 0:
         raise ValueError(f'--rate must be > 0, not {rate}')
-    with Reader(Path(bag)) as reader:
-        conns = [c for c in reader.connections if c.topic in topics]
-        missing = sorted(set(topics) - {c.topic for c in conns})
-        if missing:
-            raise ValueError(f'{bag}: no topic {", ".join(missing)}')
-        rclpy.init(args=args)
-        node = Node('tdirb_play')
-        published = 0
-        try:
-            pubs = {c.id: node.create_publisher(message_class(c.msgtype), c.topic, RELIABLE_10)
-                    for c in conns}
-            deadline = time.monotonic() + wait_for_subscribers
-            while time.monotonic() < deadline and any(
-                    p.get_subscription_count() == 0 for p in pubs.values()):
-                time.sleep(0.05)
-            while True:
-                start_wall = time.monotonic()
-                first = None
-                for conn, t, raw in reader.messages(connections=conns):
-                    first = t if first is None else first
-                    due = start_wall + (t - first) * 1e-9 / rate
-                    pause = due - time.monotonic()
-                    if pause > 0:
-                        time.sleep(pause)
-                    pubs[conn.id].publish(bytes(raw))
-                    published += 1
-                if not loop:
-                    break
-            # Let the last messages reach the subscribers before the participant goes away.
-            time.sleep(LINGER_S)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        finally:
-            node.destroy_node()
-            rclpy.try_shutdown()
-        log(f'tdirb play: {published} messages published from {bag}')
-        return published
+    try:
+        reader = Reader(Path(bag))
+        reader.open()
+    except Exception as err:      # rosbags' ReaderError, and raw errors of damaged files
+        raise ValueError(f'{bag}: cannot open bag: {type(err).__name__}: {err}') from err
+    try:
+        return _play(reader, bag, topics, rate, loop, wait_for_subscribers, args, log)
+    finally:
+        reader.close()
+
+
+def _play(reader, bag, topics, rate, loop, wait_for_subscribers, args, log) -> int:
+    """Publish the bag open in ``reader`` (see :func:`play`)."""
+    conns = [c for c in reader.connections if c.topic in topics]
+    missing = sorted(set(topics) - {c.topic for c in conns})
+    if missing:
+        raise ValueError(f'{bag}: no topic {", ".join(missing)}')
+    rclpy.init(args=args)
+    node = Node('tdirb_play')
+    published = 0
+    try:
+        pubs = {c.id: node.create_publisher(message_class(c.msgtype), c.topic, RELIABLE_10)
+                for c in conns}
+        deadline = time.monotonic() + wait_for_subscribers
+        while time.monotonic() < deadline and any(
+                p.get_subscription_count() == 0 for p in pubs.values()):
+            time.sleep(0.05)
+        while True:
+            start_wall = time.monotonic()
+            first = None
+            for conn, t, raw in reader.messages(connections=conns):
+                first = t if first is None else first
+                due = start_wall + (t - first) * 1e-9 / rate
+                pause = due - time.monotonic()
+                if pause > 0:
+                    time.sleep(pause)
+                pubs[conn.id].publish(bytes(raw))
+                published += 1
+            if not loop:
+                break
+        # Let the last messages reach the subscribers before the participant goes away.
+        time.sleep(LINGER_S)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    log(f'tdirb play: {published} messages published from {bag}')
+    return published

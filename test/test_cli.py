@@ -101,8 +101,8 @@ def test_batch_csv_and_jsonl(tmp_path, capsys):
     assert main(['batch', str(cases), '-o', str(out_csv)]) == 0
     rows = list(csv.DictReader(open(out_csv)))
     assert [r['stamp'] for r in rows] == ['t0', 't1', 't2']
-    assert float(rows[1]['row1_max_load']) == pytest.approx(108.29e3, rel=0.005)
-    assert rows[2]['my'] == '0.0' and float(rows[2]['tilt_y']) != 0.0
+    assert float(rows[1]['row1_max_load_n']) == pytest.approx(108.29e3, rel=0.005)
+    assert rows[2]['my_nm'] == '0.0' and float(rows[2]['tilt_y_rad']) != 0.0
     out_jsonl = tmp_path / 'out.jsonl'
     assert main(['batch', str(cases), '-o', str(out_jsonl)]) == 0
     records = [json.loads(line) for line in open(out_jsonl)]

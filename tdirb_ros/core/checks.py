@@ -63,5 +63,6 @@ def number_problem(name: str, value: Any, unit: str, lo: float = -math.inf,
     low_ok = value > lo if lo_open else value >= lo
     if not (low_ok and value <= hi):
         bracket = '(' if lo_open else '['
-        return f'{name} = {value!r} is out of range {bracket}{lo:g}, {hi:g}] [{unit}]'
+        shown = f' [{unit}]' if unit and unit != '-' else ''
+        return f'{name} = {value!r} is out of range {bracket}{lo:g}, {hi:g}]{shown}'
     return None

@@ -54,6 +54,7 @@ import dataclasses
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
+import re
 from typing import Any, Dict, Mapping, Optional, Sequence
 
 import yaml
@@ -196,9 +197,46 @@ class BearingConfig:
         return out
 
 
+class _Loader(yaml.SafeLoader):
+    """
+    YAML as a user writes it: every float Python accepts, no key twice.
+
+    YAML 1.1 (PyYAML) reads ``208e9`` or ``2.1e11`` as strings (its floats need a dot and a
+    signed exponent); a number-like plain scalar is a float here. A key given twice would
+    silently keep the last value: it is refused.
+    """
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f'key {key!r} is given twice', key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+_Loader.add_implicit_resolver(
+    'tag:yaml.org,2002:float',
+    re.compile(r'^[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)$'), list('-+0123456789.'))
+
+
+def parse_yaml(text: str) -> Any:
+    """Parse YAML text with :class:`_Loader` (raises yaml.YAMLError)."""
+    return yaml.load(text, Loader=_Loader)
+
+
+def yaml_problem(err: yaml.YAMLError) -> str:
+    """Return a YAML error as one line: the problem and where."""
+    mark = getattr(err, 'problem_mark', None)
+    problem = getattr(err, 'problem', None) or str(err).splitlines()[0]
+    return f'{problem} (line {mark.line + 1}, column {mark.column + 1})' if mark else problem
+
+
 def _parse_scalar(text: str) -> Any:
     try:
-        return yaml.safe_load(text)
+        return parse_yaml(text)
     except yaml.YAMLError:
         return text
 
@@ -321,11 +359,14 @@ def load_config(path: Optional[Path] = None,
     if path is not None:
         path = Path(path)
         try:
-            data = yaml.safe_load(path.read_text())
+            data = parse_yaml(path.read_text(encoding='utf-8'))
         except OSError as err:
             raise ConfigError(f'cannot read bearing config {path}: {err.strerror}') from err
+        except UnicodeDecodeError as err:
+            raise ConfigError(f'{path}: not a text file (byte {err.start} is not UTF-8)') \
+                from err
         except yaml.YAMLError as err:
-            raise ConfigError(f'{path}: not valid YAML: {err}') from err
+            raise ConfigError(f'{path}: not valid YAML: {yaml_problem(err)}') from err
         if data is None:
             data = {}
         if not isinstance(data, dict):
