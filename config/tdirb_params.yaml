@@ -16,7 +16,7 @@
     max_iterations: 60
     max_backlog: 32               # wrenches solved in order after falling behind (1 = newest only)
     frame_id: ''                  # expected input frame ('' = any)
-    hardware_id: tdirb
+    hardware_id: ''                # '' = the node's namespace
     marker_frame: bearing
     marker_rate: 5.0              # Hz
     publish_slice_loads: false

@@ -115,6 +115,12 @@ def replay(input_bag: Path, output_bag: Path, model: BearingModel,
     target name (with ``partial``, what was solved is kept as ``<output>.partial``).
     """
     settings = settings or MonitorSettings(max_solve_time=OFFLINE_MAX_SOLVE_TIME)
+    # The statuses the live node would publish under this namespace (its fully qualified name,
+    # hardware_id the namespace unless set).
+    ns = namespace.strip('/')
+    settings = dataclasses.replace(
+        settings, name=f'/{ns}/{settings.name}' if ns else f'/{settings.name}',
+        hardware_id=settings.hardware_id or (f'/{ns}' if ns else 'tdirb'))
     input_bag, output_bag = Path(input_bag), Path(output_bag)
     if storage not in STORAGES:
         raise ReplayError(f'--storage must be mcap or sqlite3, not {storage!r}')
@@ -282,7 +288,10 @@ def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_to
                 sample = WrenchSample(t_log, '', (0.0,) * 5, 0.0,
                                       f'cannot decode message: {type(err).__name__}')
             sample = dataclasses.replace(sample, log_ns=t_log)
+            restarts = pairer.restarts
             pairer.add_wrench(sample, now_s)
+            if pairer.restarts != restarts:
+                core.state = None                # a new time base: no warm start across it
             if progress:
                 progress(summary.read)
         elif conn.topic == misalignment_topic:

@@ -29,6 +29,9 @@ from .core import SolveResult
 from .messages import WrenchSample
 
 OK, WARN, ERROR, STALE = 0, 1, 2, 3          # diagnostic_msgs/DiagnosticStatus levels
+# The model's rotations are first order: at 4 mrad the dropped second-order term moves the
+# paper's case (b) peaks by 2.5-3 %; beyond 5 mrad a result is an extrapolation (WARN).
+TILT_VALIDITY_RAD = 5e-3
 LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR', STALE: 'STALE'}
 
 
@@ -96,9 +99,14 @@ def solver_status(result: SolveResult, wrench: WrenchSample, source: str,
         ('Drive torque Mz, not modelled (N m)', f'{wrench.torque_z:.1f}'),
     ] + list(counts)
     name = f'{s.name}: solver'
+    tilt = math.hypot(*result.displacement[3:])
     if not result.converged:
         return Status(ERROR, name, f'no convergence ({result.status}, {result.iterations} '
                       'iterations)', s.hardware_id, values)
+    if tilt > TILT_VALIDITY_RAD:
+        return Status(WARN, name, f'tilt {tilt * 1e3:.1f} mrad beyond the validity of the '
+                      f"model's first-order kinematics ({TILT_VALIDITY_RAD * 1e3:g} mrad): "
+                      'loads are an extrapolation', s.hardware_id, values)
     if s.tilt_source == 'auto' and age is not None and age > s.misalignment_timeout:
         return Status(WARN, name, f'misalignment stale ({age:.2f} s > '
                       f'{s.misalignment_timeout:g} s): tilts free', s.hardware_id, values)
@@ -109,10 +117,18 @@ def solver_status(result: SolveResult, wrench: WrenchSample, source: str,
                   values)
 
 
-def input_error_status(reason: str, counts: Sequence[Tuple[str, str]], settings) -> Status:
-    """Return the solver's ERROR status for a wrench that could not be solved at all."""
-    return Status(ERROR, f'{settings.name}: solver', f'input rejected: {reason}',
-                  settings.hardware_id, list(counts))
+def input_error_statuses(reason: str, counts: Sequence[Tuple[str, str]],
+                         settings) -> List[Status]:
+    """
+    Return ERROR statuses for a wrench that could not be solved at all: both rows and solver.
+
+    The rows say "no result" too, so that an aggregator does not keep showing their last OK.
+    """
+    s = settings
+    text = f'input rejected: {reason}'
+    return [Status(ERROR, f'{s.name}: row {k}', f'no result ({text})', s.hardware_id)
+            for k in (1, 2)] + [Status(ERROR, f'{s.name}: solver', text, s.hardware_id,
+                                       list(counts))]
 
 
 def stale_statuses(text: str, counts: Sequence[Tuple[str, str]], settings) -> List[Status]:

@@ -26,7 +26,7 @@ from __future__ import annotations
 from typing import Callable, List, Optional, Union
 
 from .core import BearingModel, InputError, LoadCase, SolveResult, SolverOptions, SolveState
-from .health import input_error_status, row_statuses, solver_status, Status
+from .health import input_error_statuses, row_statuses, solver_status, Status
 from .messages import MisalignmentSample, WrenchSample
 from .settings import MonitorSettings
 
@@ -83,7 +83,9 @@ class MonitorCore:
         """Solve one wrench (warm-started); never raises for bad input."""
         s = self.settings
         age = None if misalignment is None else (wrench.stamp_ns - misalignment.stamp_ns) * 1e-9
-        paired = misalignment is not None and abs(age) <= s.sync_tolerance
+        # Fresh: not older than misalignment_timeout, not ahead by more than sync_tolerance.
+        paired = misalignment is not None \
+            and -s.sync_tolerance <= age <= s.misalignment_timeout
         try:
             if wrench.error:
                 raise InputError(wrench.error)
@@ -91,17 +93,20 @@ class MonitorCore:
                 raise InputError(f'wrench frame_id {wrench.frame_id!r}, expected '
                                  f'{s.frame_id!r}')
             if s.tilt_source == 'misalignment' and not paired:
-                raise InputError('no misalignment sample within sync_tolerance '
-                                 f'({s.sync_tolerance:g} s) and tilt_source=misalignment')
+                raise InputError('no misalignment sample within misalignment_timeout '
+                                 f'({s.misalignment_timeout:g} s) and tilt_source=misalignment')
             use_tilts = paired and s.tilt_source != 'wrench'
             if use_tilts and misalignment.error:
                 raise InputError(misalignment.error)
+            if use_tilts and s.frame_id and misalignment.frame_id != s.frame_id:
+                raise InputError(f'misalignment frame_id {misalignment.frame_id!r}, expected '
+                                 f'{s.frame_id!r}')
             tilts = (misalignment.tilt_x, misalignment.tilt_y) if use_tilts else (None, None)
             case = LoadCase(wrench.loads, (None, None, None) + tilts)
         except InputError as err:
             self.failed += 1
             self.state = None
-            return Outcome(wrench, None, [input_error_status(str(err), self.counts(), s)],
+            return Outcome(wrench, None, input_error_statuses(str(err), self.counts(), s),
                            'none', age)
         result = self.model.solve(case, start=self.state, options=SolverOptions(
             max_iterations=s.max_iterations, max_time_s=s.max_solve_time))

@@ -41,9 +41,9 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                ParameterType, SetParametersResult)
+                                SetParametersResult)
 import rclpy
-from rclpy.exceptions import InvalidParameterValueException
+from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
@@ -64,7 +64,9 @@ from .settings import BY_NAME, monitor_settings, MonitorSettings, PARAMETERS
 RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST)
 # Inputs: sensor-data QoS (best effort, matches reliable publishers too), with a deeper queue
-# than the default 5 so that a burst is counted as dropped by the node, not lost in DDS.
+# than the default 5. Best effort means a burst beyond what DDS buffers is lost before the node
+# sees it (a 1000-message burst in 0.07 s arrived as 200-400): set the subscription reliable
+# through qos_overrides when the publisher is reliable and every message must be counted.
 SENSOR_QOS = QoSProfile(depth=100, reliability=qos_profile_sensor_data.reliability,
                         history=HistoryPolicy.KEEP_LAST,
                         durability=qos_profile_sensor_data.durability)
@@ -84,14 +86,27 @@ def parameter_descriptor(p) -> ParameterDescriptor:
     """Return the ROS descriptor of one :class:`tdirb_ros.settings.Parameter`."""
     extra = {}
     if p.kind is float:
+        # Typed dynamically so that an integer where a double is meant (`-p x:=1`, `x: 2` in
+        # a params file) is accepted; the range and the type are checked by the node itself.
+        extra['dynamic_typing'] = True
         extra['floating_point_range'] = [FloatingPointRange(
             from_value=float(p.bounds[0]), to_value=float(p.bounds[1]), step=0.0)]
     elif p.kind is int:
         extra['integer_range'] = [IntegerRange(from_value=int(p.bounds[0]),
                                                to_value=int(p.bounds[1]), step=1)]
     elif p.kind is list:
-        extra['type'] = ParameterType.PARAMETER_STRING_ARRAY
+        extra['dynamic_typing'] = True           # `model_overrides: []` has no element type
     return ParameterDescriptor(description=p.describe(), read_only=p.read_only, **extra)
+
+
+def parameter_problem(p, value) -> Optional[str]:
+    """Return why ``value`` is not acceptable for parameter ``p``, or None."""
+    if p.kind is list:
+        if value is None or (isinstance(value, (list, tuple)) and all(
+                isinstance(v, str) for v in value)):
+            return None
+        return f'{p.name} must be a list of strings, not {value!r}'
+    return p.problem(value)
 
 
 class BearingMonitorNode(Node):
@@ -107,7 +122,10 @@ class BearingMonitorNode(Node):
         except ConfigError as err:
             raise InvalidParameterValueException('bearing_config/model_overrides', overrides,
                                                  str(err)) from err
-        self.settings = self._settings_from(self._current())
+        try:
+            self.settings = self._settings_from(self._current())
+        except ValueError as err:                     # e.g. warn above error threshold
+            raise InvalidParameterValueException('monitor settings', '', str(err)) from err
         self.core = MonitorCore(self.model, self.settings)
         self.pairer = Pairer(self.settings)
         self.last_wrench_wall: Optional[float] = None
@@ -145,20 +163,28 @@ class BearingMonitorNode(Node):
     def _declare_parameters(self) -> None:
         for p in PARAMETERS:
             self.declare_parameter(p.name, p.default, parameter_descriptor(p))
+            value = self.get_parameter(p.name).value
+            problem = parameter_problem(p, value)
+            if problem:
+                raise InvalidParameterValueException(p.name, value, problem)
 
     def _current(self):
         return {p.name: self.get_parameter(p.name).value for p in PARAMETERS}
 
     def _settings_from(self, values) -> MonitorSettings:
-        return monitor_settings(values, name=self.get_name())
+        # Status names carry the node's fully qualified name and hardware_id defaults to its
+        # namespace, so that an aggregator tells /turbine7 and /turbine8 apart.
+        hardware_id = values['hardware_id'] or self.get_namespace()
+        return monitor_settings({**values, 'hardware_id': hardware_id},
+                                name=self.get_fully_qualified_name())
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         values = self._current()
         for p in params:
             if p.name in values:
                 values[p.name] = p.value
-                problem = BY_NAME[p.name].problem(p.value)
-                if problem and BY_NAME[p.name].kind is not list:
+                problem = parameter_problem(BY_NAME[p.name], p.value)
+                if problem:
                     return SetParametersResult(successful=False, reason=problem)
         try:
             settings = self._settings_from(values)
@@ -185,7 +211,13 @@ class BearingMonitorNode(Node):
         self.core.received += 1
         self.last_wrench_wall = time.monotonic()
         self.stale_reported = False
+        restarts = self.pairer.restarts
         self.core.dropped += self.pairer.add_wrench(wrench_sample(msg), time.monotonic())
+        if self.pairer.restarts != restarts:
+            self.core.state = None               # a new time base: no warm start across it
+            self.get_logger().warning('shaft/wrench stamps jumped back by more than 1 s (a '
+                                      'replayed loop or a restarted source): pairing and warm '
+                                      'start restarted')
 
     def _add_misalignment(self, msg: Vector3Stamped) -> None:
         sample = misalignment_sample(msg)
@@ -210,9 +242,12 @@ class BearingMonitorNode(Node):
             for wrench, misalignment in decided[-keep:]:
                 self._solve_one(wrench, misalignment)
         except Exception as err:        # a callback must never kill the node
-            self.get_logger().error(f'unexpected error while pairing: {err!r}',
-                                    throttle_duration_sec=5.0)
+            if self.context.ok():
+                self.get_logger().error(f'unexpected error while pairing: {err!r}',
+                                        throttle_duration_sec=5.0)
         finally:
+            if not self.context.ok():
+                return
             if not self.pairer.pending:
                 self.pairing_timer.cancel()
             elif self.pairing_timer.is_canceled():
@@ -230,8 +265,9 @@ class BearingMonitorNode(Node):
         try:
             self._publish(outcome)
         except Exception as err:        # solved and counted; its outputs are lost
-            self.get_logger().error(f'unexpected error while publishing: {err!r}',
-                                    throttle_duration_sec=5.0)
+            if self.context.ok():       # (a stop mid-burst invalidates the context: no error)
+                self.get_logger().error(f'unexpected error while publishing: {err!r}',
+                                        throttle_duration_sec=5.0)
 
     def _publish(self, outcome: Outcome) -> None:
         result = outcome.result
@@ -332,7 +368,7 @@ def main(args=None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except InvalidParameterValueException as err:
+    except (InvalidParameterValueException, ParameterException) as err:
         print(f'bearing_monitor: error: {err}', file=sys.stderr)
         return 2
     except Exception:

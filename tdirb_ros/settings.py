@@ -80,14 +80,14 @@ PARAMETERS: Tuple[Parameter, ...] = (
     Parameter('model_overrides', list, [''], "bearing keys overridden as 'KEY=VALUE' (SI)",
               scope='node', read_only=True),
     Parameter('tilt_source', str, 'auto',
-              'auto: a misalignment within sync_tolerance prescribes the tilts, else tilts '
-              'free; misalignment: always (ERROR without one); wrench: never',
+              'auto: a fresh misalignment (within misalignment_timeout) prescribes the tilts, '
+              'else tilts free; misalignment: always (ERROR without one); wrench: never',
               choices=TILT_SOURCES),
     # Half a 20 Hz sample period: a sensor pair sampled together is always matched.
-    Parameter('sync_tolerance', float, 0.025, 'pairing window for wrench and misalignment '
-              'stamps', 's', (0.0, 10.0)),
-    Parameter('misalignment_timeout', float, 0.5, 'a misalignment older than this is stale '
-              '(WARN)', 's', (0.0, 3600.0)),
+    Parameter('sync_tolerance', float, 0.025, 'how long, and how far ahead in stamp, a wrench '
+              'waits for a misalignment sample stamped after it', 's', (0.0, 10.0)),
+    Parameter('misalignment_timeout', float, 0.5, 'a misalignment older than this (stamp to '
+              'stamp) is stale: tilts free, WARN', 's', (0.0, 3600.0)),
     Parameter('max_pairing_wait', float, 0.1, 'longest a wrench waits for a later '
               'misalignment sample', 's', (0.0, 10.0)),
     Parameter('input_timeout', float, 2.0, 'no wrench for this long: diagnostics go STALE',
@@ -114,7 +114,8 @@ PARAMETERS: Tuple[Parameter, ...] = (
               'older ones are dropped (1 = solve only the newest)', '', (1, 1000),
               scope='node'),
     Parameter('frame_id', str, '', "expected header.frame_id of the inputs ('' = any)"),
-    Parameter('hardware_id', str, 'tdirb', 'hardware_id of the diagnostics'),
+    Parameter('hardware_id', str, '', "hardware_id of the diagnostics ('' = the node's "
+              'namespace; in tdirb replay the --namespace, or tdirb)'),
     Parameter('marker_frame', str, 'bearing', 'frame_id of the load_zone markers',
               scope='node'),
     Parameter('marker_rate', float, 5.0, 'load_zone MarkerArray rate (0 = off)', 'Hz',

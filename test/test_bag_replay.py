@@ -72,9 +72,10 @@ def test_replay_outputs_match_the_core(tmp_path, paper_model, storage):
     assert [t for t, _ in topics['/diagnostics']] == wrench_log_times
     for (_, diag), s in zip(topics['/diagnostics'], samples):
         assert diag.header.stamp.sec * 10**9 + diag.header.stamp.nanosec == s.stamp_ns
-        assert [st.name for st in diag.status] == ['bearing_monitor: row 1',
-                                                   'bearing_monitor: row 2',
-                                                   'bearing_monitor: solver']
+        assert [st.name for st in diag.status] == ['/bearing_monitor: row 1',
+                                                   '/bearing_monitor: row 2',
+                                                   '/bearing_monitor: solver']
+        assert {st.hardware_id for st in diag.status} == {'tdirb'}
     # The counts the node reports, as of each wrench (nothing is dropped offline).
     counts = [{kv.key: kv.value for kv in d.status[2].values} for _, d in topics['/diagnostics']]
     assert [(c['Received'], c['Solved'], c['Dropped']) for c in counts] == [
@@ -184,7 +185,7 @@ def test_bad_wrench_gives_an_error_diagnostic_and_the_rest_go_on(tmp_path, paper
     assert (summary.read, summary.solved, summary.failed) == (4, 3, 1)
     topics = _read(out)
     assert len(topics['/diagnostics']) == 4 and len(topics['/roller_loads/outer']) == 3
-    status = topics['/diagnostics'][1][1].status[0]
+    status = topics['/diagnostics'][1][1].status[-1]
     assert status.level == 2 and 'wrench.force.x is not finite' in status.message
 
 

@@ -68,11 +68,49 @@ def test_an_integer_is_a_fine_double():
 
 
 # ------------------------------------------------------------------ pairing
-def test_a_sample_within_the_tolerance_pairs_at_once():
+def test_a_sample_at_or_after_the_wrench_pairs_at_once():
     pairer = Pairer(MonitorSettings())
+    pairer.add_misalignment(_tilt(10))
+    pairer.add_wrench(_wrench(10), now=0.0)
+    assert [(w.stamp_ns, m.stamp_ns) for w, m in pairer.ready(now=0.0)] == [(10 * MS, 10 * MS)]
+
+
+def test_an_earlier_sample_pairs_once_the_wrench_waited_sync_tolerance():
+    pairer = Pairer(MonitorSettings(sync_tolerance=0.025))
     pairer.add_misalignment(_tilt(0))
     pairer.add_wrench(_wrench(10), now=0.0)
-    assert [(w.stamp_ns, m.stamp_ns) for w, m in pairer.ready(now=0.0)] == [(10 * MS, 0)]
+    assert list(pairer.ready(now=0.01)) == []          # one stamped after it may still come
+    assert [m.stamp_ns for _, m in pairer.ready(now=0.025)] == [0]
+
+
+def test_a_slow_tilt_sensor_gives_every_wrench_its_newest_sample(core_for):
+    # Misalignment at 5 Hz, wrenches at 20 Hz: each wrench takes the newest fresh sample
+    # (once 150 of 200 wrenches were solved with free tilts while a 45 ms old sample existed).
+    pairer, core = Pairer(MonitorSettings()), core_for()
+    sources = []
+    for k in range(40):
+        t_ms = 50 * k
+        if t_ms % 200 == 0:
+            pairer.add_misalignment(_tilt(t_ms))
+        pairer.add_wrench(_wrench(t_ms + 1), now=t_ms * 1e-3)
+        for wrench, sample in pairer.ready(now=t_ms * 1e-3 + 0.03):
+            outcome = core.process(wrench, sample)
+            sources.append((outcome.tilt_source, outcome.misalignment_age))
+    assert len(sources) == 40 and all(source == 'misalignment' for source, _ in sources)
+    assert max(age for _, age in sources) <= 0.2
+
+
+def test_stamps_that_jump_back_restart_the_pairing():
+    pairer = Pairer(MonitorSettings())
+    for k in range(30):
+        pairer.add_misalignment(_tilt(100 * k))
+        pairer.add_wrench(_wrench(100 * k + 1), now=k * 0.1)
+        list(pairer.ready(now=k * 0.1 + 0.03))
+    assert pairer.restarts == 0
+    pairer.add_misalignment(_tilt(0))               # the bag starts over (--loop)
+    pairer.add_wrench(_wrench(1), now=3.0)
+    [(wrench, sample)] = pairer.ready(now=3.03)
+    assert pairer.restarts == 1 and sample.stamp_ns == 0
 
 
 def test_a_wrench_waits_for_a_trailing_sample_then_takes_the_nearest():
@@ -172,3 +210,17 @@ def test_the_level_rules_of_the_row_statuses(case_a_results):
     assert levels(non_contact_warn_deg=min(arcs) - 1.0) == [WARN, WARN]
     statuses = row_statuses(result, MonitorSettings(non_contact_warn_deg=min(arcs) - 1.0))
     assert all('non-contact arc' in s.message for s in statuses)
+
+
+def test_the_misalignment_frame_is_checked_like_the_wrench_frame(core_for):
+    core = core_for(frame_id='bearing')
+    sample = MisalignmentSample(0, 'nacelle', 0.0, 1e-3, 0.0, None)
+    status, _ = _solver(core.process(_wrench(0), sample))
+    assert status.level == ERROR and "misalignment frame_id 'nacelle'" in status.message
+
+
+def test_a_tilt_beyond_the_first_order_kinematics_warns_naming_the_limit(core_for):
+    status, values = _solver(core_for().process(_wrench(0), _tilt(0, tilt_y=8e-3)))
+    assert status.level == WARN and '5 mrad' in status.message and 'first-order' in status.message
+    status, _ = _solver(core_for().process(_wrench(0), _tilt(0, tilt_y=3e-3)))
+    assert status.level == OK

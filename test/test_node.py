@@ -120,8 +120,9 @@ def spin_until(executor, predicate, timeout=10.0):
     return predicate()
 
 
-def ours(probe, name):
+def ours(probe, node):
     """Diagnostics of this test's node (the probe also hears other nodes' /diagnostics)."""
+    name = node.get_fully_qualified_name() + ': '
     return [d for d in probe.diag if d.status and d.status[-1].name.startswith(name)]
 
 
@@ -140,7 +141,7 @@ def test_outputs_equal_the_core_solve(ros, paper_model):
     probe.send_tilt(T0_NS + 5_000_000, 0.0, 2e-3)
     spin_until(executor, lambda: node.pairer.samples, 5.0)
     probe.send_wrench(T0_NS, mx=1e3, my=2e3, mz=3.9e6)
-    assert spin_until(executor, lambda: probe.outer and ours(probe, 'bearing_monitor'))
+    assert spin_until(executor, lambda: probe.outer and ours(probe, node))
     expected = paper_model.solve(LoadCase((1090e3, 0, 550e3, 1e3, 2e3), (None,) * 3
                                           + (0.0, 2e-3)))
     msg = probe.outer[0]
@@ -149,11 +150,12 @@ def test_outputs_equal_the_core_solve(ros, paper_model):
     # Same solve as the core (cold here too): equal to solver tolerance.
     np.testing.assert_allclose(np.array(msg.data).reshape(2, 40), expected.outer,
                                atol=1e-6 * expected.outer.max())
-    diag = ours(probe, 'bearing_monitor')[0]
+    diag = ours(probe, node)[0]
     assert diag.header.stamp.sec * 10**9 + diag.header.stamp.nanosec == T0_NS
     names = [s.name for s in diag.status]
-    assert names == ['bearing_monitor: row 1', 'bearing_monitor: row 2',
-                     'bearing_monitor: solver']
+    fqn = node.get_fully_qualified_name()
+    assert names == [f'{fqn}: row 1', f'{fqn}: row 2', f'{fqn}: solver']
+    assert {s.hardware_id for s in diag.status} == {node.get_namespace()}
     row2 = values(diag.status[1])
     assert float(row2['Max contact load (N)']) == pytest.approx(expected.rows[1].max_load,
                                                                 rel=1e-4)
@@ -176,8 +178,8 @@ def test_a_wrench_waits_for_a_trailing_misalignment(ros):
     assert spin_until(executor, lambda: node.pairer.pending, 5.0)
     assert not probe.outer                        # no sample near its stamp yet: it waits
     probe.send_tilt(T0_NS + 50_000_000, 0.0, 2e-3)
-    assert spin_until(executor, lambda: ours(probe, 'bearing_monitor'))
-    solver = values(ours(probe, 'bearing_monitor')[0].status[2])
+    assert spin_until(executor, lambda: ours(probe, node))
+    solver = values(ours(probe, node)[0].status[2])
     assert solver['Tilt source'] == 'misalignment'
     assert float(solver['Tilt y (rad)']) == pytest.approx(2e-3)
     assert float(solver['Misalignment age (s)']) == pytest.approx(0.0)
@@ -191,15 +193,15 @@ def test_tilt_source_wrench_applies_the_moments(ros, paper_model):
     expected = paper_model.solve(LoadCase((1090e3, 0, 550e3, 0, 246e3)))
     np.testing.assert_allclose(np.array(probe.outer[0].data).reshape(2, 40), expected.outer,
                                atol=1e-6 * expected.outer.max())
-    assert spin_until(executor, lambda: ours(probe, 'bearing_monitor'))
-    assert values(ours(probe, 'bearing_monitor')[0].status[2])['Tilt source'] == 'wrench'
+    assert spin_until(executor, lambda: ours(probe, node))
+    assert values(ours(probe, node)[0].status[2])['Tilt source'] == 'wrench'
 
 
 def test_no_misalignment_means_free_tilts_with_a_warning(ros):
     executor, node, probe = ros(max_pairing_wait=0.05)
     probe.send_wrench(T0_NS)
-    assert spin_until(executor, lambda: ours(probe, 'bearing_monitor'))
-    solver = ours(probe, 'bearing_monitor')[0].status[2]
+    assert spin_until(executor, lambda: ours(probe, node))
+    solver = ours(probe, node)[0].status[2]
     assert solver.level == b'\x01' and 'no misalignment' in solver.message
 
 
@@ -211,8 +213,8 @@ def test_no_misalignment_means_free_tilts_with_a_warning(ros):
 def test_levels_follow_the_thresholds(ros, params, level, words):
     executor, node, probe = ros(tilt_source='wrench', **params)
     probe.send_wrench(T0_NS)
-    assert spin_until(executor, lambda: ours(probe, 'bearing_monitor'))
-    worst = max(ours(probe, 'bearing_monitor')[0].status[:2], key=lambda s: s.level)
+    assert spin_until(executor, lambda: ours(probe, node))
+    worst = max(ours(probe, node)[0].status[:2], key=lambda s: s.level)
     assert worst.level == level and words in worst.message
 
 
@@ -222,9 +224,12 @@ def test_levels_follow_the_thresholds(ros, params, level, words):
 def test_bad_input_is_an_error_and_the_next_is_solved(ros, field, kwargs):
     executor, node, probe = ros(tilt_source='wrench')
     probe.send_wrench(T0_NS, **kwargs)
-    assert spin_until(executor, lambda: ours(probe, 'bearing_monitor'))
-    first = ours(probe, 'bearing_monitor')[0]
-    assert [s.level for s in first.status] == [b'\x02'] and field in first.status[0].message
+    assert spin_until(executor, lambda: ours(probe, node))
+    first = ours(probe, node)[0]
+    # Both rows say "no result" at ERROR too, so that an aggregator drops their last OK.
+    assert [s.level for s in first.status] == [b'\x02'] * 3
+    assert all('no result' in s.message for s in first.status[:2])
+    assert field in first.status[2].message
     assert probe.outer == []
     probe.send_wrench(T0_NS + 50_000_000)
     assert spin_until(executor, lambda: probe.outer)
@@ -234,8 +239,8 @@ def test_bad_input_is_an_error_and_the_next_is_solved(ros, field, kwargs):
 def test_wrong_frame_is_refused(ros):
     executor, node, probe = ros(tilt_source='wrench', frame_id='bearing')
     probe.send_wrench(T0_NS, frame='nacelle')
-    assert spin_until(executor, lambda: ours(probe, 'bearing_monitor'))
-    status = ours(probe, 'bearing_monitor')[0].status[0]
+    assert spin_until(executor, lambda: ours(probe, node))
+    status = ours(probe, node)[0].status[-1]
     assert status.level == b'\x02' and "'nacelle'" in status.message
 
 
@@ -244,8 +249,8 @@ def test_stale_when_no_wrench_arrives(ros):
     probe.send_wrench(T0_NS)
     assert spin_until(executor, lambda: probe.outer)
     assert spin_until(executor, lambda: any(
-        d.status[0].level == b'\x03' for d in ours(probe, 'bearing_monitor')), 5.0)
-    stale = [d for d in ours(probe, 'bearing_monitor') if d.status[0].level == b'\x03'][0]
+        d.status[0].level == b'\x03' for d in ours(probe, node)), 5.0)
+    stale = [d for d in ours(probe, node) if d.status[0].level == b'\x03'][0]
     assert all(s.level == b'\x03' for s in stale.status) and 'no wrench for' in \
         stale.status[0].message
     assert len(probe.outer) == 1                   # old results are not republished
@@ -298,7 +303,7 @@ def test_burst_every_message_is_accounted_for(ros):
     assert node.core.solved + node.core.failed + node.core.dropped == node.core.received, (
         node.core.received, node.core.solved, node.core.failed, node.core.dropped)
     # Every solved or failed message produced one diagnostics message.
-    assert spin_until(executor, lambda: len(ours(probe, 'bearing_monitor')) ==
+    assert spin_until(executor, lambda: len(ours(probe, node)) ==
                       node.core.solved + node.core.failed, 5.0)
 
 
@@ -430,3 +435,45 @@ def test_load_zone_markers_follow_the_loads(ros):
     r_c = node.model.geometry.r_c * 1e-3
     assert math.hypot(markers[5].pose.position.x, markers[5].pose.position.y) == \
         pytest.approx(r_c)
+
+
+@pytest.mark.parametrize('params', [{'sync_tolerance': 1}, {'input_timeout': 2},
+                                    {'model_overrides': []}])
+def test_the_usual_parameter_slips_are_accepted(params):
+    # An integer where a double is meant is the most common ROS 2 slip; [] means no override.
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = BearingMonitorNode(context=ctx, parameter_overrides=[
+            Parameter(k, value=v) for k, v in params.items()])
+        name = list(params)[0]
+        if name == 'sync_tolerance':
+            assert node.settings.sync_tolerance == 1.0
+        assert node.set_parameters([Parameter('misalignment_timeout', value=3)])[0].successful
+        assert node.settings.misalignment_timeout == 3.0
+        node.destroy_node()
+    finally:
+        ctx.try_shutdown()
+
+
+@pytest.mark.parametrize('params', [{'tilt_source': 'bogus'}, {'max_iterations': 60.0},
+                                    {'sync_tolerance': 'fast'}, {'pressure_warn_pa': 5e9}])
+def test_bad_parameters_at_start_are_one_clear_error(params):
+    from rclpy.exceptions import ParameterException
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        with pytest.raises(ParameterException) as info:
+            BearingMonitorNode(context=ctx, parameter_overrides=[
+                Parameter(k, value=v) for k, v in params.items()])
+        assert list(params)[0] in str(info.value) or 'pressure_warn_pa' in str(info.value)
+    finally:
+        ctx.try_shutdown()
+
+
+def test_several_parameters_are_set_all_or_none(ros):
+    executor, node, probe = ros()
+    result = node.set_parameters_atomically([Parameter('sync_tolerance', value=0.05),
+                                             Parameter('tilt_source', value='bogus')])
+    assert not result.successful
+    assert node.settings.sync_tolerance == 0.025 and node.settings.tilt_source == 'auto'

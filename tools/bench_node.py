@@ -75,7 +75,7 @@ def run_rate(rate_hz: float, seconds: float = RUN_SECONDS) -> dict:
 
     def on_diag(msg):
         heard.append(True)
-        if msg.status and msg.status[-1].name == 'bearing_monitor: solver':
+        if msg.status and msg.status[-1].name == '/bearing_monitor: solver':
             stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
             got[stamp] = time.monotonic()
             values = {kv.key: kv.value for kv in msg.status[-1].values}

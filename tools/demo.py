@@ -84,7 +84,7 @@ def main(argv=None) -> int:
     levels = dict.fromkeys(LEVELS, 0)
 
     def on_diag(msg):
-        if msg.status and msg.status[-1].name.startswith('bearing_monitor: solver'):
+        if msg.status and msg.status[-1].name == '/bearing_monitor: solver':
             latest['diag'] = msg
             latest['n_diag'] += 1
             levels[max(s.level[0] for s in msg.status)] += 1
