@@ -15,6 +15,8 @@
     max_solve_time: 0.05          # s per message
     max_iterations: 60
     max_backlog: 32               # wrenches solved in order after falling behind (1 = newest only)
+    level_hold_s: 2.0             # s, leaving WARN/ERROR waits this long of the lower level
+    diagnostics_period: 1.0       # s, /diagnostics at most this often (0 = every wrench)
     frame_id: ''                  # expected input frame ('' = any)
     hardware_id: ''                # '' = the node's namespace
     marker_frame: bearing

@@ -44,7 +44,7 @@ from .core import BearingModel
 from .messages import misalignment_sample, wrench_sample, WrenchSample
 from .monitor import MonitorCore
 from .outputs import (array_message, ARRAY_TOPICS, diagnostics_message, DIAGNOSTICS_TOPIC,
-                      MessageTypes, roller_arrays)
+                      MessageTypes, roller_arrays, scalars, SCALARS_TOPIC)
 from .pairing import Pairer
 from .settings import MonitorSettings
 
@@ -244,7 +244,7 @@ def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_to
     outputs = {name: writer.add_connection(output_topic(namespace, name), ARRAY_TYPE,
                                            typestore=TYPESTORE,
                                            offered_qos_profiles=[OUTPUT_QOS])
-               for name in ARRAY_TOPICS}
+               for name in ARRAY_TOPICS + (SCALARS_TOPIC,)}
     diag = writer.add_connection(DIAGNOSTICS_TOPIC, DIAGNOSTICS_TYPE, typestore=TYPESTORE,
                                  offered_qos_profiles=[OUTPUT_QOS])
     core = MonitorCore(model, settings)
@@ -256,7 +256,9 @@ def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_to
             t_log = wrench.log_ns
             if outcome.result is not None:
                 arrays, layout = roller_arrays(outcome.result)
-                for name, values in arrays.items():
+                arrays = {name: (values, layout) for name, values in arrays.items()}
+                arrays[SCALARS_TOPIC] = scalars(outcome.result)
+                for name, (values, layout) in arrays.items():
                     writer.write(outputs[name], t_log, TYPESTORE.serialize_cdr(
                         array_message(ROSBAGS_TYPES, values, layout), ARRAY_TYPE))
                 summary.solved += outcome.result.converged

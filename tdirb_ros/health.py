@@ -46,6 +46,92 @@ class Status:
     values: List[Tuple[str, str]] = field(default_factory=list)
 
 
+# Values whose window extreme (largest) the aggregated /diagnostics report beside the worst status.
+WINDOW_EXTREMES = ('Max contact load (N)', 'Max contact pressure (MPa)', 'Non-contact arc (deg)',
+                   'Max flange load (N)', 'Solve time (ms)', 'Residual')
+
+
+class DiagnosticsWindow:
+    """
+    The statuses of a window of wrenches, reduced to what /diagnostics publishes at ~1 Hz.
+
+    Per status name: the worst status of the window (the latest of the worst level), with the
+    window's largest values of :data:`WINDOW_EXTREMES` and its wrench count added.
+    """
+
+    def __init__(self):
+        self.clear()
+
+    def clear(self) -> None:
+        """Start a new window."""
+        self.worst: dict = {}
+        self.extremes: dict = {}
+        self.wrenches = 0
+        self.last_stamp_ns: Optional[int] = None
+
+    def add(self, statuses: Sequence[Status], stamp_ns: int) -> None:
+        """Add the statuses of one wrench."""
+        self.wrenches += 1
+        self.last_stamp_ns = stamp_ns
+        for s in statuses:
+            if s.name not in self.worst or s.level >= self.worst[s.name].level:
+                self.worst[s.name] = s
+            extremes = self.extremes.setdefault(s.name, {})
+            for key, value in s.values:
+                if key in WINDOW_EXTREMES:
+                    try:
+                        number = float(value)
+                    except ValueError:
+                        continue
+                    extremes[key] = max(extremes.get(key, number), number)
+
+    def flush(self) -> List[Status]:
+        """Return the window's statuses and start a new window (empty if nothing came)."""
+        out = []
+        for name, s in self.worst.items():
+            values = list(s.values) + [('Window wrenches', str(self.wrenches))] + [
+                (f'Window max {key}', f'{value:g}')
+                for key, value in self.extremes.get(name, {}).items()]
+            out.append(Status(s.level, s.name, s.message, s.hardware_id, values))
+        self.clear()
+        return out
+
+
+class LevelHold:
+    """
+    Hold WARN and ERROR: a status falls to a lower level only once that held ``hold_s``.
+
+    Time is the wrench stamp (the same offline as live). A held status keeps its level and
+    its message, saying since when the lower level has been seen. STALE is never held.
+    """
+
+    def __init__(self):
+        self._held: dict = {}            # status name -> (held Status, stamp the lower began)
+
+    def apply(self, statuses: List[Status], stamp_ns: int, hold_s: float) -> List[Status]:
+        """Return ``statuses`` with the hold applied (and remember them)."""
+        out = []
+        for status in statuses:
+            held, lower_since = self._held.get(status.name, (None, None))
+            if held is None or status.level >= held.level or status.level == STALE \
+                    or hold_s <= 0.0:
+                self._held[status.name] = (status, None) if status.level in (WARN, ERROR) \
+                    else (None, None)
+                out.append(status)
+                continue
+            lower_since = stamp_ns if lower_since is None else lower_since
+            if (stamp_ns - lower_since) * 1e-9 >= hold_s:
+                self._held[status.name] = (None, None) if status.level == OK \
+                    else (status, None)
+                out.append(status)
+                continue
+            self._held[status.name] = (held, lower_since)
+            out.append(Status(held.level, status.name, f'{held.message} (held for '
+                              f'level_hold_s {hold_s:g} s; now {LEVEL_NAMES[status.level]}: '
+                              f'{status.message})', status.hardware_id, status.values))
+        return out
+
+
 def row_statuses(result: SolveResult, settings) -> List[Status]:
     """One status per row: peak load and where, pressure, load zone, rib (with levels)."""
     out = []

@@ -26,7 +26,7 @@ from __future__ import annotations
 from typing import Callable, List, Optional, Union
 
 from .core import BearingModel, InputError, LoadCase, SolveResult, SolverOptions, SolveState
-from .health import input_error_statuses, row_statuses, solver_status, Status
+from .health import input_error_statuses, LevelHold, row_statuses, solver_status, Status
 from .messages import MisalignmentSample, WrenchSample
 from .settings import MonitorSettings
 
@@ -72,6 +72,7 @@ class MonitorCore:
         self.dropped = 0
         self.solved = 0
         self.failed = 0
+        self.hold = LevelHold()
 
     def counts(self):
         """Return the counts as diagnostic key/values."""
@@ -106,8 +107,8 @@ class MonitorCore:
         except InputError as err:
             self.failed += 1
             self.state = None
-            return Outcome(wrench, None, input_error_statuses(str(err), self.counts(), s),
-                           'none', age)
+            return Outcome(wrench, None, self.hold.apply(input_error_statuses(
+                str(err), self.counts(), s), wrench.stamp_ns, s.level_hold_s), 'none', age)
         result = self.model.solve(case, start=self.state, options=SolverOptions(
             max_iterations=s.max_iterations, max_time_s=s.max_solve_time))
         source = 'misalignment' if use_tilts else 'wrench'
@@ -118,5 +119,6 @@ class MonitorCore:
             self.failed += 1
             self.state = None                  # reset the warm start after a failure
         counts = self.counts()                     # as of this solve, whenever formatted
-        return Outcome(wrench, result, lambda: row_statuses(result, s) + [
-            solver_status(result, wrench, source, age, counts, s)], source, age)
+        return Outcome(wrench, result, lambda: self.hold.apply(row_statuses(result, s) + [
+            solver_status(result, wrench, source, age, counts, s)], wrench.stamp_ns,
+            s.level_hold_s), source, age)

@@ -53,11 +53,12 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from .core import BearingModel, ConfigError, load_config, parse_overrides
 from .core.config import PRESET_PATH
-from .health import stale_statuses
+from .health import DiagnosticsWindow, stale_statuses
 from .messages import misalignment_sample, wrench_sample
 from .monitor import MonitorCore, Outcome
 from .outputs import (array_message, ARRAY_TOPICS, diagnostics_message, DIAGNOSTICS_TOPIC,
-                      MessageTypes, roller_arrays, slice_arrays, SLICE_TOPICS)
+                      MessageTypes, roller_arrays, scalars, SCALARS_TOPIC, slice_arrays,
+                      SLICE_TOPICS)
 from .pairing import Pairer
 from .settings import BY_NAME, monitor_settings, MonitorSettings, PARAMETERS
 
@@ -144,6 +145,10 @@ class BearingMonitorNode(Node):
                                for name in SLICE_TOPICS}
         self.pub_markers = self.create_publisher(MarkerArray, 'load_zone', RELIABLE_10)
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, RELIABLE_10)
+        self.pub_scalars = self.create_publisher(Float64MultiArray, SCALARS_TOPIC, RELIABLE_10)
+        self.window = DiagnosticsWindow()
+        self.last_diag_wall = -math.inf
+        self.last_frame = ''
         self.sub_wrench = self.create_subscription(
             WrenchStamped, 'shaft/wrench', self._on_wrench, SENSOR_QOS,
             qos_overriding_options=qos_opts)
@@ -281,10 +286,25 @@ class BearingMonitorNode(Node):
                 arrays, layout = slice_arrays(result)
                 for name, values in arrays.items():
                     self.pub_slices[name].publish(array_message(RCLPY_TYPES, values, layout))
+            if self.pub_scalars.get_subscription_count():
+                self.pub_scalars.publish(array_message(RCLPY_TYPES, *scalars(result)))
             self._maybe_markers(result)
-        self.pub_diag.publish(diagnostics_message(RCLPY_TYPES, outcome.statuses,
-                                                  outcome.wrench.stamp_ns,
-                                                  outcome.wrench.frame_id))
+        self.window.add(outcome.statuses, outcome.wrench.stamp_ns)
+        self.last_frame = outcome.wrench.frame_id
+        self._flush_diagnostics(force=False)
+
+    def _flush_diagnostics(self, force: bool) -> None:
+        """Publish the window's statuses once diagnostics_period has passed (or ``force``)."""
+        if not self.window.wrenches:
+            return
+        now = time.monotonic()
+        if not force and now - self.last_diag_wall < self.get_parameter(
+                'diagnostics_period').value:
+            return
+        self.last_diag_wall = now
+        stamp = self.window.last_stamp_ns
+        self.pub_diag.publish(diagnostics_message(RCLPY_TYPES, self.window.flush(), stamp,
+                                                  self.last_frame))
 
     def _maybe_markers(self, result) -> None:
         rate = self.get_parameter('marker_rate').value
@@ -330,6 +350,9 @@ class BearingMonitorNode(Node):
         return markers
 
     def _check_stale(self) -> None:
+        period = self.get_parameter('diagnostics_period').value
+        if self.window.wrenches and time.monotonic() - self.last_diag_wall >= period:
+            self._flush_diagnostics(force=True)          # the last window of a stream
         timeout = self.get_parameter('input_timeout').value
         last = self.last_wrench_wall
         idle = None if last is None else time.monotonic() - last

@@ -33,6 +33,13 @@ from .health import Status
 ARRAY_TOPICS = ('roller_loads/inner', 'roller_loads/outer', 'roller_loads/flange',
                 'contact_pressure')
 SLICE_TOPICS = ('slice_loads/inner', 'slice_loads/outer')
+# Per-wrench scalars for plotting tools (Foxglove, PlotJuggler): one Float64MultiArray, dim
+# 'quantity', in this order. SI; angles in rad as in the JSON and the batch CSV.
+SCALARS_TOPIC = 'bearing_monitor/scalars'
+ROW_SCALARS = ('max_load_n', 'max_load_azimuth_rad', 'max_pressure_pa', 'non_contact_arc_rad',
+               'max_flange_load_n')
+SCALARS = tuple(f'row{k}_{name}' for k in (1, 2) for name in ROW_SCALARS) + (
+    'converged', 'iterations', 'evaluations', 'residual', 'solve_time_s')
 DIAGNOSTICS_TOPIC = '/diagnostics'
 
 Layout = List[Tuple[str, int, int]]           # (label, size, stride) per dimension
@@ -75,6 +82,17 @@ def slice_arrays(result: SolveResult) -> Tuple[Dict[str, np.ndarray], Layout]:
     """Return the row x roller x slice loads [N] of both raceways and their layout."""
     arrays = dict(zip(SLICE_TOPICS, (result.slice_inner, result.slice_outer)))
     return arrays, row_major_layout(('row', 'roller', 'slice'), result.slice_inner.shape)
+
+
+def scalars(result: SolveResult) -> Tuple[np.ndarray, Layout]:
+    """Return the per-wrench scalars of :data:`SCALARS` (in that order) and their layout."""
+    values = []
+    for row in result.rows:
+        values += [row.max_load, row.max_load_azimuth, row.max_pressure, row.non_contact_arc,
+                   row.max_flange_load]
+    values += [float(result.converged), result.iterations, result.evaluations,
+               result.residual, result.solve_time]
+    return np.array(values, dtype=np.float64), [('quantity', len(SCALARS), len(SCALARS))]
 
 
 def array_message(types: MessageTypes, values: np.ndarray, layout: Layout):

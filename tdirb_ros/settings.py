@@ -113,6 +113,14 @@ PARAMETERS: Tuple[Parameter, ...] = (
     Parameter('max_backlog', int, 32, 'wrenches solved in order when the node falls behind; '
               'older ones are dropped (1 = solve only the newest)', '', (1, 1000),
               scope='node'),
+    # A level that flaps with noise says little: leaving WARN or ERROR waits this long (stamp
+    # time) of the lower level; 2 s is 40 wrenches at 20 Hz.
+    Parameter('level_hold_s', float, 2.0, 'a status leaves WARN or ERROR only after the lower '
+              'level held this long (0 = at once)', 's', (0.0, 3600.0)),
+    # The ROS convention for /diagnostics is about 1 Hz; per-wrench values go to the scalars.
+    Parameter('diagnostics_period', float, 1.0, '/diagnostics at most this often: the worst '
+              'statuses of the window with its extremes and counts (0 = every wrench)', 's',
+              (0.0, 3600.0), scope='node'),
     Parameter('frame_id', str, '', "expected header.frame_id of the inputs ('' = any)"),
     Parameter('hardware_id', str, '', "hardware_id of the diagnostics ('' = the node's "
               'namespace; in tdirb replay the --namespace, or tdirb)'),

@@ -65,7 +65,7 @@ def test_replay_outputs_match_the_core(tmp_path, paper_model, storage):
     # Input topics copied unchanged; one output of each kind per wrench.
     assert len(topics['/shaft/wrench']) == 6 and len(topics['/shaft/misalignment']) == 6
     for name in ('/roller_loads/inner', '/roller_loads/outer', '/roller_loads/flange',
-                 '/contact_pressure', '/diagnostics'):
+                 '/contact_pressure', '/bearing_monitor/scalars', '/diagnostics'):
         assert len(topics[name]) == 6, name
     wrench_log_times = [t for t, _ in topics['/shaft/wrench']]
     assert [t for t, _ in topics['/roller_loads/outer']] == wrench_log_times

@@ -224,3 +224,17 @@ def test_a_tilt_beyond_the_first_order_kinematics_warns_naming_the_limit(core_fo
     assert status.level == WARN and '5 mrad' in status.message and 'first-order' in status.message
     status, _ = _solver(core_for().process(_wrench(0), _tilt(0, tilt_y=3e-3)))
     assert status.level == OK
+
+
+def test_leaving_warn_waits_for_the_hold(case_a_results):
+    from tdirb_ros.health import LevelHold, row_statuses
+    result = case_a_results[350e3]
+    warn = MonitorSettings(pressure_warn_pa=1e8)            # every row WARN
+    ok = MonitorSettings()
+    hold = LevelHold()
+    t = 0
+    assert [s.level for s in hold.apply(row_statuses(result, warn), t, 2.0)] == [WARN, WARN]
+    for t in (500 * MS, 1500 * MS):                          # OK for less than 2 s: held
+        held = hold.apply(row_statuses(result, ok), t, 2.0)
+        assert [s.level for s in held] == [WARN, WARN] and 'held' in held[0].message
+    assert [s.level for s in hold.apply(row_statuses(result, ok), 2600 * MS, 2.0)] == [OK, OK]

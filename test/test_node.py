@@ -58,9 +58,11 @@ class Probe:
         self.tilt = self.node.create_publisher(Vector3Stamped, f'/{ns}/shaft/misalignment',
                                                RELIABLE)
         self.outer, self.inner, self.pressure, self.diag = [], [], [], []
+        self.scalars = []
         for topic, store in (('roller_loads/outer', self.outer),
                              ('roller_loads/inner', self.inner),
-                             ('contact_pressure', self.pressure)):
+                             ('contact_pressure', self.pressure),
+                             ('bearing_monitor/scalars', self.scalars)):
             self.node.create_subscription(Float64MultiArray, f'/{ns}/{topic}', store.append,
                                           RELIABLE)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self.diag.append,
@@ -89,6 +91,9 @@ def ros():
     made = []
 
     def make(**params):
+        # Most tests look at the statuses of each wrench; the windowed /diagnostics of the
+        # default diagnostics_period has tests of its own.
+        params = {'diagnostics_period': 0.0, **params}
         ns = f'tdirb_test_{os.getpid()}_{next(_NS)}'
         node = BearingMonitorNode(context=ctx, namespace=ns, parameter_overrides=[
             Parameter(k, value=v) for k, v in params.items()])
@@ -477,3 +482,27 @@ def test_several_parameters_are_set_all_or_none(ros):
                                              Parameter('tilt_source', value='bogus')])
     assert not result.successful
     assert node.settings.sync_tolerance == 0.025 and node.settings.tilt_source == 'auto'
+
+
+def test_diagnostics_go_out_once_a_period_with_the_window_worst_and_extremes(ros):
+    from tdirb_ros.outputs import SCALARS
+    # 400 kN gives about 1040 MPa on row 1, 800 kN about 1185 MPa: only that one WARNs.
+    executor, node, probe = ros(tilt_source='wrench', diagnostics_period=30.0, level_hold_s=0.0,
+                                pressure_warn_pa=1.1e9)
+    for k in range(20):
+        probe.send_wrench(T0_NS + k * 50_000_000, fz=400e3 + (400e3 if k == 7 else 0.0))
+    assert spin_until(executor, lambda: node.core.solved == 20, 20.0)
+    assert spin_until(executor, lambda: ours(probe, node))
+    spin_until(executor, lambda: len(ours(probe, node)) > 1, 0.3)
+    assert len(ours(probe, node)) == 1                # the first wrench, then one window
+    node._flush_diagnostics(force=True)
+    assert spin_until(executor, lambda: len(ours(probe, node)) == 2)
+    window = ours(probe, node)[1]
+    row1 = values(window.status[0])
+    assert row1['Window wrenches'] == '19' and window.status[0].level == b'\x01'
+    assert float(row1['Window max Max contact pressure (MPa)']) > 1150
+    # The per-wrench scalars, every wrench, in the documented order.
+    assert spin_until(executor, lambda: len(probe.scalars) == 20)
+    msg = probe.scalars[7]
+    assert [(d.label, d.size) for d in msg.layout.dim] == [('quantity', len(SCALARS))]
+    assert msg.data[SCALARS.index('row1_max_pressure_pa')] > 1.15e9
