@@ -25,6 +25,7 @@ import math
 import os
 from pathlib import Path
 import signal
+import shutil
 import subprocess
 import sys
 import time
@@ -67,7 +68,7 @@ def main(argv=None) -> int:
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import Vector3Stamped, WrenchStamped
     from rclpy.qos import qos_profile_sensor_data
-    from tdirb_ros.bag_replay import replay
+    from tdirb_ros.bag_replay import replay, written_by_replay
     from tdirb_ros.plots import plot_bag, plot_solve
 
     print(f'tdirb demo: bearing_monitor + tdirb play {args.bag.name} (x{args.rate:g}), '
@@ -137,14 +138,18 @@ def main(argv=None) -> int:
         listener.destroy_node()
         rclpy.try_shutdown()
     solver = _values(last.status[-1]) if last is not None else {}
-    print(f'summary: {latest["n_diag"]} results received; levels '
+    print(f'summary: {latest["n_diag"]} diagnostics received (about 1 Hz, each the worst of its '
+          'window); levels '
           + ', '.join(f'{LEVELS[k]} {v}' for k, v in levels.items())
           + f'; node counts: received {solver.get("Received", "?")}, solved '
           f'{solver.get("Solved", "?")}, failed {solver.get("Failed", "?")}, dropped '
           f'{solver.get("Dropped", "?")}; node exit code {node_rc}')
 
     model = BearingModel()
-    summary = replay(args.bag, out / 'replay', model, overwrite=True)
+    previous = out / 'replay'
+    if (previous / 'metadata.yaml').is_file() and not written_by_replay(previous):
+        shutil.rmtree(previous)            # this demo's own output from before bags were marked
+    summary = replay(args.bag, previous, model, overwrite=True)
     print(f'offline replay: {summary.line()} -> {out / "replay"}')
     paths = plot_bag(out / 'replay', out / 'plots')
     paths += plot_solve(model.solve(LoadCase.from_components(
