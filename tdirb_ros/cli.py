@@ -382,7 +382,8 @@ def _run_plot(model: BearingModel, args) -> int:
         converged = True
     else:
         result = _solve_args(model, args)
-        paths = plot_solve(result, args.output_dir, title=_case_title(args))
+        paths = plot_solve(result, args.output_dir, title=_case_title(args),
+                           bearing=model.config.name)
         converged = result.converged
     for path in paths:
         print(f'wrote {path}')

@@ -41,6 +41,7 @@ FIGSIZE = (10.0, 6.0)       # inches
 DPI = 100                   # -> 1000 x 600 px
 ROW_STYLE = {0: {'linestyle': '-', 'marker': 'o', 'color': 'tab:blue', 'label': 'row 1'},
              1: {'linestyle': '--', 'marker': 's', 'color': 'tab:orange', 'label': 'row 2'}}
+LEGEND = {'fontsize': 8, 'framealpha': 0.9}
 
 
 def _save(fig, path: Path) -> Path:
@@ -52,29 +53,48 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-def plot_solve(result: SolveResult, directory: Path, title: str = '') -> List[Path]:
+def case_caption(result: SolveResult, bearing: str = '') -> str:
+    """Return the load case of a result in one line: loads, tilts (prescribed or free), state."""
+    f, d = result.load, result.displacement
+    tags = ['' if not c else ' (reaction)' for c in result.controlled]
+    text = (f'Fx {f[0] / 1e3:.0f} kN, Fy {f[1] / 1e3:.0f} kN, Fz {f[2] / 1e3:.0f} kN, '
+            f'Mx {f[3] / 1e3:.0f} kN m{tags[3]}, My {f[4] / 1e3:.0f} kN m{tags[4]}; tilts '
+            f'{d[3] * 1e3:.2f}, {d[4] * 1e3:.2f} mrad '
+            f'({"prescribed" if result.controlled[3] else "free"})')
+    if bearing:
+        text += f'; {bearing}'
+    if not result.converged:
+        text = f'NOT CONVERGED ({result.status}): {text}'
+    return text
+
+
+def plot_solve(result: SolveResult, directory: Path, title: str = '',
+               bearing: str = '') -> List[Path]:
     """Write the three load-zone plots of one solve into ``directory``; return the paths."""
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     psi = np.degrees(result.azimuth)
+    caption = case_caption(result, bearing)
     paths = []
 
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=FIGSIZE, sharex=True)
     for i in range(2):
         st = ROW_STYLE[i]
-        ax1.plot(psi, result.outer[i] / 1e3, markersize=4, **st)
-        ax1.plot(psi, result.inner[i] / 1e3, linestyle=st['linestyle'], color=st['color'],
-                 alpha=0.5, linewidth=1)
+        ax1.plot(psi, result.outer[i] / 1e3, markersize=4,
+                 **{**st, 'label': st['label'] + ' Q_o'})
+        ax1.plot(psi, result.inner[i] / 1e3, linestyle=st['linestyle'], color='black',
+                 linewidth=0.8, label=f'{st["label"]} Q_i (thin)')
         ax2.plot(psi, result.flange[i] / 1e3, markersize=4, **st)
-    ax1.set_ylabel('raceway load Q_o (thin: Q_i) [kN]')
+    ax1.set_ylabel('raceway load [kN]')
     ax2.set_ylabel('flange load Q_f [kN]')
     ax2.set_xlabel('roller azimuth psi [deg] (0 = bottom, +x)')
     ax2.set_xticks(np.arange(0, 361, 45))
     for ax in (ax1, ax2):
         ax.grid(True, alpha=0.3)
-        ax.legend(loc='upper center')
-    ax1.set_title(title or 'Contact loads vs azimuth')
-    fig.tight_layout()
+        ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), **LEGEND)
+    ax1.set_title(title or 'Contact loads vs azimuth', fontsize=11)
+    fig.text(0.01, 0.005, caption, fontsize=8)
+    fig.tight_layout(rect=(0, 0.03, 1, 1))
     paths.append(_save(fig, directory / 'load_vs_azimuth.png'))
 
     fig = plt.figure(figsize=FIGSIZE)
@@ -98,80 +118,139 @@ def plot_solve(result: SolveResult, directory: Path, title: str = '') -> List[Pa
         ax.set_ylim(0, top)
         ax.set_title(f'row {i + 1}: Q_o [kN]; hatched = non-contact '
                      f'({math.degrees(row.non_contact_arc):.0f} deg)', fontsize=10)
-    fig.tight_layout()
+    fig.suptitle(title or 'Load zone', fontsize=11)
+    fig.text(0.01, 0.005, caption, fontsize=8)
+    fig.tight_layout(rect=(0, 0.03, 1, 1))
     paths.append(_save(fig, directory / 'load_zone_polar.png'))
 
     fig, ax = plt.subplots(figsize=FIGSIZE)
     n_s = result.slice_outer.shape[2]
+    per_mm = 1.0 / (result.slice_width * 1e3)       # slice load [N] -> line load [N/mm]
     for i in range(2):
         j = result.rows[i].max_load_roller
         st = ROW_STYLE[i]
         x = (np.arange(n_s) + 0.5) / n_s
-        ax.plot(x, result.slice_outer[i, j], markersize=4,
+        ax.plot(x, result.slice_outer[i, j] * per_mm, markersize=4,
                 **{**st, 'label': f'row {i + 1}, roller {j} '
                                   f'({math.degrees(result.azimuth[j]):.0f} deg), outer'})
-        ax.plot(x, result.slice_inner[i, j], linestyle=':', color=st['color'],
+        ax.plot(x, result.slice_inner[i, j] * per_mm, linestyle=':', color=st['color'],
                 label=f'row {i + 1}, inner')
     ax.set_xlabel('position along the contact, small end (0) to large end (1) [-]')
-    ax.set_ylabel('slice load q [N]')
-    ax.set_title('Load along the most loaded roller of each row')
+    ax.set_ylabel(f'line load q / dl [N/mm] ({n_s} slices)')
+    ax.set_title(title or 'Load along the most loaded roller of each row', fontsize=11)
     ax.grid(True, alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
+    ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), **LEGEND)
+    fig.text(0.01, 0.005, caption, fontsize=8)
+    fig.tight_layout(rect=(0, 0.03, 1, 1))
     paths.append(_save(fig, directory / 'roller_load_profile.png'))
     return paths
 
 
-def bag_series(output_bag: Path, namespace: str = ''):
-    """Read a replayed bag: (t [s], max load per row [N], non-contact arc per row [deg], p_max)."""
+def bag_series(output_bag: Path, namespace: str = '', wrench_topic: str = '/shaft/wrench'):
+    """
+    Read a replayed bag into time series, one entry per wrench (failed ones NaN).
+
+    Returns a dict: ``t`` [s since the first wrench], ``max_load``, ``arc`` [deg], ``p_max``
+    (each (n, 2), NaN where the wrench got no result), ``fz`` [N], ``tilt`` [rad, the larger
+    of the two tilts of the paired sample, NaN when none], ``level`` (worst per wrench),
+    ``failed`` (count) and ``settings`` (the thresholds as written in the diagnostics).
+    """
     from rosbags.rosbag2 import Reader
     from .bag_replay import output_topic, TYPESTORE
     wanted = {output_topic(namespace, 'roller_loads/inner'): 'inner',
               output_topic(namespace, 'roller_loads/outer'): 'outer',
-              output_topic(namespace, 'contact_pressure'): 'pressure'}
-    rows = {}
+              output_topic(namespace, 'contact_pressure'): 'pressure',
+              '/diagnostics': 'diagnostics', wrench_topic: 'wrench'}
+    results, diags, forces = {}, {}, {}
     with Reader(Path(output_bag)) as reader:
         conns = [c for c in reader.connections if c.topic in wanted]
-        if len(conns) < 3:
+        if len([c for c in conns if wanted[c.topic] not in ('diagnostics', 'wrench')]) < 3:
             raise ValueError(f'{output_bag}: no replay outputs under namespace '
                              f'{namespace or "/"} (run tdirb replay first)')
         for conn, t, raw in reader.messages(connections=conns):
             msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
-            z = msg.layout.dim[1].size
-            rows.setdefault(t, {})[wanted[conn.topic]] = np.asarray(msg.data).reshape(2, z)
-    times = sorted(t for t, v in rows.items() if len(v) == 3)
+            kind = wanted[conn.topic]
+            if kind == 'diagnostics':
+                diags[t] = msg
+            elif kind == 'wrench':
+                forces[t] = float(msg.wrench.force.z)     # outputs share its log time
+            else:
+                results.setdefault(t, {})[kind] = np.asarray(msg.data).reshape(2, -1)
+    times = sorted(diags)
     t0 = times[0] if times else 0
-    t = np.array([(x - t0) * 1e-9 for x in times])
-    max_load = np.array([np.maximum(rows[x]['inner'], rows[x]['outer']).max(axis=1)
-                         for x in times])
-    arcs = []
-    for x in times:
-        inner = rows[x]['inner']
-        z = inner.shape[1]
-        arcs.append(non_contact(inner).sum(axis=1) * 360.0 / z)
-    p_max = np.array([rows[x]['pressure'].max(axis=1) for x in times])
-    return t, max_load.reshape(-1, 2), np.array(arcs).reshape(-1, 2), p_max.reshape(-1, 2)
+    n = len(times)
+    out = {'t': np.array([(x - t0) * 1e-9 for x in times]), 'fz': np.full(n, np.nan),
+           'tilt': np.full(n, np.nan), 'level': np.zeros(n, dtype=int), 'failed': 0}
+    for key in ('max_load', 'arc', 'p_max'):
+        out[key] = np.full((n, 2), np.nan)
+    for k, x in enumerate(times):
+        solver = {kv.key: kv.value for kv in diags[x].status[-1].values}
+        out['level'][k] = max(int(s.level) for s in diags[x].status)
+        if solver.get('Converged') != 'True':
+            out['failed'] += 1
+        r = results.get(x)
+        if r is not None and len(r) == 3 and solver.get('Converged') == 'True':
+            out['max_load'][k] = np.maximum(r['inner'], r['outer']).max(axis=1)
+            out['arc'][k] = non_contact(r['inner']).sum(axis=1) * 360.0 / r['inner'].shape[1]
+            out['p_max'][k] = r['pressure'].max(axis=1)
+        if solver.get('Tilt source') == 'misalignment':
+            out['tilt'][k] = max(abs(float(solver['Tilt x (rad)'])),
+                                 abs(float(solver['Tilt y (rad)'])))
+        if x in forces:
+            out['fz'][k] = forces[x]
+    return out
 
 
-def plot_bag(output_bag: Path, directory: Path, namespace: str = '') -> List[Path]:
+def _shade_levels(ax, t, level):
+    """Mark the spans where the worst level was WARN (yellow) or ERROR (red)."""
+    for value, colour in ((1, 'gold'), (2, 'red')):
+        on = level == value
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], on.astype(int), [0]])))
+        for start, stop in zip(edges[::2], edges[1::2]):
+            ax.axvspan(t[start], t[min(stop, t.size - 1)], color=colour, alpha=0.15, lw=0)
+
+
+def plot_bag(output_bag: Path, directory: Path, namespace: str = '',
+             settings=None) -> List[Path]:
     """Write the time-series plot of a replayed bag into ``directory``; return the path."""
-    t, max_load, arcs, p_max = bag_series(output_bag, namespace)
+    from .settings import MonitorSettings
+    s = settings or MonitorSettings()
+    series = bag_series(output_bag, namespace)
+    t = series['t']
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    fig, axes = plt.subplots(3, 1, figsize=FIGSIZE, sharex=True)
+    fig, axes = plt.subplots(4, 1, figsize=FIGSIZE, sharex=True)
+    axes[0].plot(t, series['fz'] / 1e3, color='0.2', label='Fz [kN]')
+    tilt_axis = axes[0].twinx()
+    tilt_axis.plot(t, series['tilt'] * 1e3, color='tab:green', linestyle='--',
+                   label='tilt (paired) [mrad]')
+    tilt_axis.set_ylabel('tilt [mrad]', fontsize=8)
     for i in range(2):
         st = dict(ROW_STYLE[i])
         st['markevery'] = max(1, t.size // 20)
-        axes[0].plot(t, max_load[:, i] / 1e3, markersize=4, **st)
-        axes[1].plot(t, arcs[:, i], markersize=4, **st)
-        axes[2].plot(t, p_max[:, i] / 1e6, markersize=4, **st)
-    axes[0].set_ylabel('max load [kN]')
-    axes[1].set_ylabel('non-contact arc [deg]')
-    axes[2].set_ylabel('max pressure [MPa]')
-    axes[2].set_xlabel('time since first wrench [s]')
-    axes[0].set_title(f'{Path(output_bag).name}: {t.size} wrenches')
+        axes[1].plot(t, series['max_load'][:, i] / 1e3, markersize=4, **st)
+        axes[2].plot(t, series['arc'][:, i], markersize=4, **st)
+        axes[3].plot(t, series['p_max'][:, i] / 1e6, markersize=4, **st)
+    axes[2].axhline(s.non_contact_warn_deg, color='gold', linewidth=1,
+                    label=f'WARN {s.non_contact_warn_deg:g} deg')
+    axes[3].axhline(s.pressure_warn_pa / 1e6, color='gold', linewidth=1,
+                    label=f'WARN {s.pressure_warn_pa / 1e6:g} MPa')
+    if np.nanmax(series['p_max'], initial=0.0) > 0.5 * s.pressure_error_pa:
+        axes[3].axhline(s.pressure_error_pa / 1e6, color='red', linewidth=1,
+                        label=f'ERROR {s.pressure_error_pa / 1e6:g} MPa')
+    axes[0].set_ylabel('Fz [kN]')
+    axes[1].set_ylabel('max load [kN]')
+    axes[2].set_ylabel('non-contact\narc [deg]')
+    axes[3].set_ylabel('max pressure\n[MPa]')
+    axes[3].set_xlabel('time since first wrench [s]; shaded: WARN (yellow), ERROR (red); gaps: '
+                       'no result')
+    n = t.size
+    axes[0].set_title(f'{Path(output_bag).name}: {n} wrenches, {n - series["failed"]} '
+                      f'solved, {series["failed"]} failed', fontsize=11)
     for ax in axes:
+        _shade_levels(ax, t, series['level'])
         ax.grid(True, alpha=0.3)
-        ax.legend(loc='best', fontsize=8)
+        ax.legend(loc='upper left', bbox_to_anchor=(1.08, 1.0), **LEGEND)
+    tilt_axis.legend(loc='lower left', bbox_to_anchor=(1.08, 0.0), **LEGEND)
     fig.tight_layout()
     return [_save(fig, directory / f'{Path(output_bag).name}_time_series.png')]

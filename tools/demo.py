@@ -24,8 +24,8 @@ import argparse
 import math
 import os
 from pathlib import Path
-import signal
 import shutil
+import signal
 import subprocess
 import sys
 import time

@@ -164,6 +164,7 @@ class SolveResult:
     inner, outer, flange : (2, Z) contact loads Q_i, Q_o, Q_f [N].
     roller_radial, roller_axial, roller_tilt : (2, Z) roller displacement [m] and tilt [rad].
     slice_inner, slice_outer : (2, Z, n_s) slice loads [N].
+    slice_width : width of a slice along the contact [m] (slice load / width = line load).
     pressure_inner, pressure_outer : (2, Z, n_s) Hertz maximum pressure per slice [Pa].
     max_pressure : (2, Z) largest slice pressure of each roller (either raceway) [Pa].
     rows : two :class:`RowSummary`.
@@ -192,6 +193,7 @@ class SolveResult:
     roller_tilt: NDArray[np.float64]
     slice_inner: NDArray[np.float64]
     slice_outer: NDArray[np.float64]
+    slice_width: float
     pressure_inner: NDArray[np.float64]
     pressure_outer: NDArray[np.float64]
     max_pressure: NDArray[np.float64]
@@ -308,5 +310,6 @@ def build_result(contact: 'ContactModel', case: 'LoadCase', attempt: FinalState,
         inner=inner, outer=outer, flange=flange,
         roller_radial=w[:, 0].reshape(shape) * MM_TO_M,
         roller_axial=w[:, 1].reshape(shape) * MM_TO_M, roller_tilt=w[:, 2].reshape(shape),
-        slice_inner=slice_i, slice_outer=slice_o, pressure_inner=p_i, pressure_outer=p_o,
+        slice_inner=slice_i, slice_outer=slice_o, slice_width=g.dl * MM_TO_M,
+        pressure_inner=p_i, pressure_outer=p_o,
         max_pressure=max_p, rows=rows, state=SolveState(delta.copy(), w.copy(), cache))
