@@ -16,6 +16,7 @@
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 from tdirb_ros.health import ERROR, OK, row_statuses, WARN
 from tdirb_ros.messages import MisalignmentSample, WrenchSample
@@ -238,3 +239,10 @@ def test_leaving_warn_waits_for_the_hold(case_a_results):
         held = hold.apply(row_statuses(result, ok), t, 2.0)
         assert [s.level for s in held] == [WARN, WARN] and 'held' in held[0].message
     assert [s.level for s in hold.apply(row_statuses(result, ok), 2600 * MS, 2.0)] == [OK, OK]
+
+
+def test_a_duplicated_wrench_gets_the_same_answer(core_for):
+    core = core_for(tilt_source='wrench')
+    first = core.process(_wrench(0), None).result
+    again = core.process(_wrench(0), None).result          # same stamp, same loads
+    assert np.max(np.abs(again.outer - first.outer)) <= 1e-6 * first.outer.max()
