@@ -36,6 +36,8 @@ from .atomic import atomic_path
 from .bag_replay import OFFLINE_MAX_SOLVE_TIME, replay, ReplayError, terminal_progress
 from .core import (BearingModel, ConfigError, InputError, load_config, LoadCase,
                    parse_overrides, SolveResult, SolverOptions)
+from .core.checks import number_problem
+from .core.life import LifeModel, LifeResult
 from .core.newton import FAST_ITERATIONS
 from .settings import BY_NAME, MONITOR_PARAMETERS, monitor_settings, MonitorSettings
 
@@ -82,6 +84,8 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
                                      'that no attempt finishes is reported as not converged')
 
 
+# The paper's rated speed of the 5 MW floating direct-drive turbine.
+SHAFT_SPEED_RPM = 12.1
 NEGATIVE_NUMBER = re.compile(r'^-(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?$')
 # One solve of tdirb solve / batch / plot may take this long before it returns its best state
 # with status time_limit: 200x the slowest cold solve of the robustness sweeps here.
@@ -129,6 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument('--json', action='store_true', help='print one JSON object (SI)')
     solve.add_argument('--slices', action='store_true',
                        help='with --json: include slice loads and pressures')
+    _add_life_options(solve)
 
     batch = sub.add_parser(
         'batch', help='solve every case of a CSV file',
@@ -146,6 +151,20 @@ def build_parser() -> argparse.ArgumentParser:
     batch.add_argument('--keep-going', action='store_true',
                        help='write an error record for a bad row and go on (exit code 2 still '
                             'reports the bad rows)')
+    duty = sub.add_parser(
+        'duty', help='rate a duty cycle: life of each load case and of the whole cycle',
+        description='Each row of CASES.csv is a load case (as in batch) held for a share: '
+                    'exactly one of the columns time_share, hours (both at the rpm column or '
+                    '--speed-rpm) or revolutions. Prints and writes (-o, csv or json) each '
+                    "case's L10r, S0 and share of the damage, and the cycle's L10r and L10rh "
+                    "by Miner's rule (ISO/TS 16281:2008).")
+    duty.add_argument('cases', type=Path, metavar='CASES.csv')
+    duty.add_argument('-o', '--output', type=Path, metavar='OUT.csv|OUT.json')
+    duty.add_argument('--overwrite', action='store_true', help='replace an existing output')
+    duty.add_argument('--speed-rpm', type=_finite_float, default=SHAFT_SPEED_RPM,
+                      metavar='RPM', help='speed of rows without an rpm (default %(default)s)')
+    _add_model_options(duty)
+    _add_time_bound(duty)
     replay = sub.add_parser(
         'replay', help='solve every wrench of a rosbag2 file into an output bag',
         description='Read INPUT_BAG (mcap or sqlite3) with rosbags (no ROS needed), solve the '
@@ -190,6 +209,14 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model_options(plot)
     _add_time_bound(plot)
     return parser
+
+
+def _add_life_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--life', action='store_true',
+                   help='add ISO/TS 16281 rating life, static safety and damage rate')
+    p.add_argument('--speed-rpm', type=_finite_float, default=SHAFT_SPEED_RPM, metavar='RPM',
+                   help='shaft speed for hours and damage rate (default %(default)s, the '
+                        "paper's rated speed)")
 
 
 def _add_load_options(p: argparse.ArgumentParser) -> None:
@@ -250,6 +277,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             return _run_replay(model, args)
         if args.command == 'plot':
             return _run_plot(model, args)
+        if args.command == 'duty':
+            return _run_duty(model, args)
         return _run_batch(model, args)
     except (UsageError, ConfigError, InputError, ReplayError) as err:
         print(f'tdirb {args.command}: error: {err}', file=sys.stderr)
@@ -294,12 +323,38 @@ def _solver_options(args) -> SolverOptions:
 
 def _run_solve(model: BearingModel, args) -> int:
     result = _solve_args(model, args)
+    life = LifeModel(model).evaluate(result, args.speed_rpm) if args.life else None
     if args.json:
-        json.dump(result.to_dict(slices=args.slices), sys.stdout)
+        out = result.to_dict(slices=args.slices)
+        if life is not None:
+            out['life'] = life.to_dict()
+        json.dump(out, sys.stdout, allow_nan=False)
         sys.stdout.write('\n')
     else:
         sys.stdout.write(format_table(result))
+        if life is not None:
+            sys.stdout.write(format_life(life))
     return EXIT_OK if result.converged else EXIT_NOT_CONVERGED
+
+
+def format_life(life: LifeResult) -> str:
+    """Readable life report: the ratings, life, static safety and where the peak is."""
+    def mrev(value):
+        return 'infinite (no load)' if math.isinf(value) else f'{value:.4g} Mrev'
+    lines = ['', f'life ({life.standard}; C_r {life.C_r_N / 1e6:.3f} MN, {life.C_r_source}):',
+             f'  L10r {mrev(life.L10r_Mrev)} (without the edge factor '
+             f'{mrev(life.L10r_no_edge_Mrev)}), L10rh {life.L10rh_h:.4g} h at '
+             f'{life.speed_rpm:g} rpm, damage rate {life.damage_rate_per_h:.4g} per hour',
+             f'  static safety S0 {life.S0:.3g} (p_max {life.p_max_pa / 1e6:.0f} MPa), '
+             f'eq. (60) {"valid" if life.eq60_valid else "outside its validity"}, '
+             f'{life.laminae_above_fatigue} laminae above the fatigue threshold']
+    for row in life.rows:
+        for name in ('inner', 'outer'):
+            rw = getattr(row, name)
+            lines.append(f'  row {row.row} {name}: p_max {rw.p_max_pa / 1e6:.0f} MPa at roller '
+                         f'{rw.roller} ({rw.azimuth_deg:.0f} deg), slice {rw.slice_index}; S0 '
+                         f'{rw.S0:.3g}; L10r {mrev(rw.L10r_Mrev)}')
+    return '\n'.join(lines) + '\n'
 
 
 def format_table(result: SolveResult) -> str:
@@ -399,13 +454,14 @@ def _case_title(args) -> str:
 
 # --------------------------------------------------------------------------- batch
 class _Case:
-    __slots__ = ('index', 'line', 'stamp', 'case', 'error')
+    __slots__ = ('index', 'line', 'stamp', 'case', 'error', 'row')
 
-    def __init__(self, index, line, stamp=None, case=None, error=None):
+    def __init__(self, index, line, stamp=None, case=None, error=None, row=None):
         self.index, self.line, self.stamp, self.case, self.error = index, line, stamp, case, error
+        self.row = row or {}
 
 
-def read_cases(path: Path, keep_going: bool) -> Iterator[_Case]:
+def read_cases(path: Path, keep_going: bool, extra=()) -> Iterator[_Case]:
     """
     Yield the cases of a batch CSV, one per data row, with its file line number.
 
@@ -418,28 +474,30 @@ def read_cases(path: Path, keep_going: bool) -> Iterator[_Case]:
         raise UsageError(f'cannot read {path}: {err.strerror}') from err
     try:
         with handle:
-            yield from _cases(path, handle, keep_going)
+            yield from _cases(path, handle, keep_going, tuple(extra))
     except UnicodeDecodeError as err:
         raise UsageError(f'{path}: not UTF-8 text (byte {err.start} of the file); save it as '
                          'UTF-8 CSV') from err
 
 
-def _cases(path, handle, keep_going):
+def _cases(path, handle, keep_going, extra=()):
     """Yield the cases of an open CSV (see :func:`read_cases`)."""
     reader = csv.DictReader(handle)
     if reader.fieldnames is None:
         raise UsageError(f'{path}: empty file (expected a header with '
                          f'{", ".join(CASE_COLUMNS)})')
     header = [h.strip() for h in reader.fieldnames]
-    unknown = [h for h in header if h not in CASE_COLUMNS + OPTIONAL_COLUMNS]
+    allowed = CASE_COLUMNS + OPTIONAL_COLUMNS + extra
+    unknown = [h for h in header if h not in allowed]
     if unknown:
         raise UsageError(f'{path}:1: unknown column {unknown[0]!r} (allowed: '
-                         f'{", ".join(CASE_COLUMNS + OPTIONAL_COLUMNS)})')
+                         f'{", ".join(allowed)})')
     reader.fieldnames = header
     for index, row in enumerate(reader):
         line = reader.line_num
         try:
-            yield _Case(index, line, row.get('stamp'), _parse_row(row))
+            yield _Case(index, line, row.get('stamp'), _parse_row(row),
+                        row={k: row.get(k) for k in extra})
         except (ValueError, InputError) as err:
             message = f'{path}:{line}: {err}'
             if not keep_going:
@@ -550,6 +608,117 @@ def _run_batch(model: BearingModel, args) -> int:
     if n_bad_input:
         return EXIT_BAD_INPUT
     return EXIT_NOT_CONVERGED if n_not_converged else EXIT_OK
+
+
+# --------------------------------------------------------------------------- duty
+DUTY_SHARES = ('time_share', 'hours', 'revolutions', 'rpm')
+DUTY_COLUMNS = ('case', 'stamp', 'converged', 'status', 'share_of_revolutions', 'rpm',
+                'L10r_Mrev', 'L10r_no_edge_Mrev', 'S0', 'p_max_pa', 'damage_share')
+
+
+def duty_cycle(model: BearingModel, cases, speed_rpm: float, options) -> dict:
+    """
+    Rate a duty cycle: each case a state held for a share, combined by Miner's rule.
+
+    Shares come as revolutions, or as hours or a time share at a speed (``rpm`` column, or
+    ``speed_rpm``). 1 / L10r = sum u_i / L10r_i over the shares of revolutions u_i; the
+    damage share of a case is u_i / L10r_i over that sum. Returns the cases and the totals.
+    """
+    life = LifeModel(model)
+    rows, state = [], None
+    for item in cases:
+        extras = {k: (v or '').strip() for k, v in item.row.items()}
+        given = [k for k in ('time_share', 'hours', 'revolutions') if extras.get(k)]
+        if len(given) != 1:
+            raise UsageError(f'line {item.line}: give exactly one of time_share, hours, '
+                             f'revolutions (found {", ".join(given) or "none"})')
+        try:
+            amount = float(extras[given[0]])
+            rpm = float(extras['rpm']) if extras.get('rpm') else speed_rpm
+        except ValueError as err:
+            raise UsageError(f'line {item.line}: {err}') from err
+        for name, value in ((given[0], amount), ('rpm', rpm)):
+            problem = number_problem(name, value, '', 0.0, 1e12)
+            if problem:
+                raise UsageError(f'line {item.line}: {problem}')
+        result = model.solve(item.case, start=state, options=options)
+        state = result.state if result.converged else None
+        # Time in minutes (hours) or in the time-share unit; revolutions follow at rpm.
+        minutes = {'hours': 60.0 * amount, 'time_share': amount}.get(given[0])
+        revolutions = amount if minutes is None else minutes * rpm
+        rows.append({'item': item, 'result': result, 'life': life.evaluate(result, rpm),
+                     'revolutions': revolutions, 'rpm': rpm, 'minutes': minutes,
+                     'kind': given[0]})
+    if len({r['kind'] for r in rows}) > 1:
+        raise UsageError('give the shares of one kind in every row (time_share, hours or '
+                         'revolutions), not a mix')
+    total_rev = sum(r['revolutions'] for r in rows)
+    if not rows or total_rev <= 0.0:
+        raise UsageError('the duty cycle has no revolutions')
+    rate = 0.0
+    for r in rows:
+        r['share'] = r['revolutions'] / total_rev
+        r['damage'] = 0.0 if math.isinf(r['life'].L10r_Mrev) else \
+            r['share'] / r['life'].L10r_Mrev
+        rate += r['damage']
+    for r in rows:
+        r['damage_share'] = r['damage'] / rate if rate > 0.0 else 0.0
+    l10r = math.inf if rate == 0.0 else 1.0 / rate
+    timed = rows[0]['minutes'] is not None
+    mean_rpm = total_rev / sum(r['minutes'] for r in rows) if timed else None
+    l10rh = None if not mean_rpm or math.isinf(l10r) else 1e6 * l10r / (60.0 * mean_rpm)
+    return {'cases': rows, 'L10r_Mrev': l10r, 'L10rh_h': l10rh, 'mean_rpm': mean_rpm,
+            'C_r_N': life.ratings.C_r, 'C_r_source': life.ratings.C_r_source}
+
+
+def _run_duty(model: BearingModel, args) -> int:
+    duty = duty_cycle(model, read_cases(args.cases, keep_going=False, extra=DUTY_SHARES),
+                      args.speed_rpm, _solver_options(args))
+    records = []
+    for r in duty['cases']:
+        life, result = r['life'], r['result']
+        records.append({'case': r['item'].index, 'stamp': r['item'].stamp or '',
+                        'converged': result.converged, 'status': str(result.status),
+                        'share_of_revolutions': r['share'], 'rpm': r['rpm'],
+                        'L10r_Mrev': life.L10r_Mrev, 'L10r_no_edge_Mrev': life.L10r_no_edge_Mrev,
+                        'S0': life.S0, 'p_max_pa': life.p_max_pa,
+                        'damage_share': r['damage_share']})
+    total = {'standard': 'ISO/TS 16281:2008', 'C_r_N': duty['C_r_N'],
+             'C_r_source': duty['C_r_source'], 'L10r_Mrev': duty['L10r_Mrev'],
+             'L10rh_h': duty['L10rh_h'], 'mean_rpm': duty['mean_rpm']}
+    print(f'{"case":>5} {"share %":>8} {"L10r Mrev":>11} {"S0":>7} {"p_max MPa":>10} '
+          f'{"damage %":>9}  status')
+    for rec in records:
+        print(f'{rec["case"]:5d} {100 * rec["share_of_revolutions"]:8.2f} '
+              f'{rec["L10r_Mrev"]:11.4g} {rec["S0"]:7.3g} {rec["p_max_pa"] / 1e6:10.0f} '
+              f'{100 * rec["damage_share"]:9.2f}  {rec["status"]}')
+    hours = 'n/a (give hours or time shares)' if total['L10rh_h'] is None \
+        else f'{total["L10rh_h"]:.4g} h'
+    print(f'duty cycle (Miner): L10r {total["L10r_Mrev"]:.4g} Mrev, L10rh {hours}; '
+          f'C_r {total["C_r_N"] / 1e6:.3f} MN ({total["C_r_source"]})')
+    if args.output is not None:
+        _write_duty(args.output, records, total, args.overwrite)
+    return EXIT_OK if all(r['converged'] for r in records) else EXIT_NOT_CONVERGED
+
+
+def _write_duty(path: Path, records, total, overwrite: bool) -> None:
+    suffix = path.suffix.lower()
+    if suffix not in ('.csv', '.json'):
+        raise UsageError(f'duty output must end in .csv or .json, not {path.name!r}')
+    if path.exists() and not overwrite:
+        raise UsageError(f'output {path} exists (use --overwrite to replace it)')
+    with atomic_path(path) as tmp, open(tmp, 'w', newline='') as out:
+        if suffix == '.json':
+            clean = [{k: (None if isinstance(v, float) and math.isinf(v) else v)
+                      for k, v in rec.items()} for rec in records]
+            json.dump({'cases': clean, **{k: (None if isinstance(v, float) and math.isinf(v)
+                                              else v) for k, v in total.items()}}, out, indent=1)
+        else:
+            writer = csv.DictWriter(out, DUTY_COLUMNS)
+            writer.writeheader()
+            writer.writerows(records)
+        out.flush()
+        os.fsync(out.fileno())
 
 
 if __name__ == '__main__':  # pragma: no cover

@@ -155,6 +155,23 @@ class BearingConfig:
     flange_gap_m: float = _num(0.0, 'm', -1e-3, 1e-3, 'zero rib gap')
     first_roller_azimuth_rad: float = _num(0.0, 'rad', -math.tau, math.tau,
                                            'roller 0 at the bottom (psi = 0)')
+    # --- life and static safety (ISO/TS 16281:2008, ISO 281, ISO 76; docs/life.md) ---
+    dynamic_rating_n: Optional[float] = _num(
+        None, 'N', 0.0, 1e10, 'catalogue C_r of the whole bearing; null = computed by ISO 281 '
+        "(L10r scales with C_r^4: use the manufacturer's value)", optional=True, lo_open=True)
+    static_rating_n: Optional[float] = _num(
+        None, 'N', 0.0, 1e10, 'catalogue C_0r; null = computed by ISO 76 (information only)',
+        optional=True, lo_open=True)
+    rating_factor_bm: float = _num(1.1, '-', 0.5, 2.0, 'ISO 281:2007 Table 1, tapered and '
+                                   'cylindrical roller bearings (owner to confirm)')
+    rotating_ring: str = _choice('inner', ('inner', 'outer'), 'the ring that rotates relative '
+                                 'to the load; the paper: shaft and inner ring rotate')
+    edge_factor: str = _choice('eq60', ('eq60', 'none'), 'ISO/TS 16281 eq. (60) lamina '
+                               'edge-stress factor, or none')
+    static_reference_pressure_pa: float = _num(4.0e9, 'Pa', 1e8, 1e10, 'ISO 76: roller '
+                                               'bearings, centre of the most loaded contact')
+    fatigue_threshold_pa: float = _num(1.5e9, 'Pa', 1e8, 1e10, 'ISO 281:2007 C_u: 1500 MPa '
+                                       'maximum Hertz stress (owner to confirm)')
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

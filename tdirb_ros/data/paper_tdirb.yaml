@@ -32,3 +32,10 @@ flange_contact_constant: null  # [N/m^1.5] range 0..1e+30; default (4/3) E* sqrt
 raceway_clearance_m: 0.0  # [m] range -0.001..0.001; zero clearance (paper: zero axial preload); negative = interference (preload)
 flange_gap_m: 0.0  # [m] range -0.001..0.001; zero rib gap
 first_roller_azimuth_rad: 0.0  # [rad] range -6.28319..6.28319; roller 0 at the bottom (psi = 0)
+dynamic_rating_n: null  # [N] range 0..1e+10; catalogue C_r of the whole bearing; null = computed by ISO 281 (L10r scales with C_r^4: use the manufacturer's value)
+static_rating_n: null  # [N] range 0..1e+10; catalogue C_0r; null = computed by ISO 76 (information only)
+rating_factor_bm: 1.1  # [-] range 0.5..2; ISO 281:2007 Table 1, tapered and cylindrical roller bearings (owner to confirm)
+rotating_ring: 'inner'  # one of inner|outer; the ring that rotates relative to the load; the paper: shaft and inner ring rotate
+edge_factor: 'eq60'  # one of eq60|none; ISO/TS 16281 eq. (60) lamina edge-stress factor, or none
+static_reference_pressure_pa: 4000000000.0  # [Pa] range 1e+08..1e+10; ISO 76: roller bearings, centre of the most loaded contact
+fatigue_threshold_pa: 1500000000.0  # [Pa] range 1e+08..1e+10; ISO 281:2007 C_u: 1500 MPa maximum Hertz stress (owner to confirm)
