@@ -17,6 +17,19 @@
     max_backlog: 32               # wrenches solved in order after falling behind (1 = newest only)
     level_hold_s: 2.0             # s, leaving WARN/ERROR waits this long of the lower level
     diagnostics_period: 1.0       # s, /diagnostics at most this often (0 = every wrench)
+    speed_source: parameter       # parameter | topic (shaft/speed, TwistStamped, rad/s)
+    shaft_speed_rpm: 12.1         # rpm, the paper's rated speed
+    speed_timeout: 5.0            # s, older speed: no damage counted, life WARN
+    s0_warn: 2.0                  # WARN below this static safety (placeholder, owner to confirm)
+    damage_warn: 0.5              # WARN above this cumulative damage
+    max_gap_s: 60.0               # s, longer gaps between valid states are unmonitored
+    gap_policy: skip              # skip | hold
+    min_speed: 0.01               # rad/s, below: no revolutions
+    life_publish_period: 60.0     # s, life status, life/summary and state file
+    damage_state_file: ''         # JSON damage state ('' = none)
+    initial_damage: 0.0           # fraction of L10, without a state file
+    initial_revolutions: 0.0      # without a state file
+    reset_damage: false           # start anew despite a refused state file (kept aside)
     frame_id: ''                  # expected input frame ('' = any)
     hardware_id: ''                # '' = the node's namespace
     marker_frame: bearing

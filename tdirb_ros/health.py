@@ -132,8 +132,8 @@ class LevelHold:
         return out
 
 
-def row_statuses(result: SolveResult, settings) -> List[Status]:
-    """One status per row: peak load and where, pressure, load zone, rib (with levels)."""
+def row_statuses(result: SolveResult, settings, life=None) -> List[Status]:
+    """One status per row: peak load and where, pressure, load zone, rib, life (levels)."""
     out = []
     for row in result.rows:
         arc_deg = math.degrees(row.non_contact_arc)
@@ -147,6 +147,8 @@ def row_statuses(result: SolveResult, settings) -> List[Status]:
             ('Non-contact arc (deg)', f'{arc_deg:.1f}'),
             ('Max flange load (N)', f'{row.max_flange_load:.0f}'),
         ]
+        if life is not None:
+            values += _row_life_values(life.rows[row.row - 1], life.speed_rpm)
         name = f'{settings.name}: row {row.row}'
         if not result.converged:
             level, msg = ERROR, 'solver did not converge; values are not an equilibrium'
@@ -164,6 +166,16 @@ def row_statuses(result: SolveResult, settings) -> List[Status]:
                               f'{math.degrees(row.max_load_azimuth):.0f} deg')
         out.append(Status(level, name, msg, settings.hardware_id, values))
     return out
+
+
+def _row_life_values(row, speed_rpm):
+    s0 = min(row.inner.S0, row.outer.S0)
+    rate = 0.0 if math.isinf(row.L10r_Mrev) else 60.0 * speed_rpm / (1e6 * row.L10r_Mrev)
+    return [('p_max inner (MPa)', f'{row.inner.p_max_pa / 1e6:.0f}'),
+            ('p_max outer (MPa)', f'{row.outer.p_max_pa / 1e6:.0f}'),
+            ('S0', 'inf' if math.isinf(s0) else f'{s0:.3g}'),
+            ('L10r (Mrev)', 'inf' if math.isinf(row.L10r_Mrev) else f'{row.L10r_Mrev:.4g}'),
+            ('Damage rate (1/h)', f'{rate:.4g}')]
 
 
 def solver_status(result: SolveResult, wrench: WrenchSample, source: str,

@@ -59,6 +59,28 @@ class MisalignmentSample:
     error: Optional[str] = None
 
 
+@dataclass(frozen=True)
+class SpeedSample:
+    """The inner ring's speed relative to the outer ring [rad/s] (twist.angular.z)."""
+
+    stamp_ns: int
+    frame_id: str
+    omega: float
+    error: Optional[str] = None
+
+
+# The fastest shaft speed accepted [rad/s]: 100 rpm is 8x the rated speed of a 5 MW
+# direct-drive rotor; more is a unit mistake (rpm for rad/s).
+MAX_ABS_SPEED = 100.0 * 2.0 * math.pi / 60.0
+
+
+def speed_sample(msg) -> SpeedSample:
+    """Convert a geometry_msgs/TwistStamped (``twist.angular.z`` [rad/s])."""
+    omega = float(msg.twist.angular.z)
+    return SpeedSample(stamp_to_ns(msg.header.stamp), msg.header.frame_id, omega,
+                       _check('twist.angular.z', omega, MAX_ABS_SPEED, 'rad/s'))
+
+
 def stamp_to_ns(stamp) -> int:
     """Return builtin_interfaces/Time as integer nanoseconds."""
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)

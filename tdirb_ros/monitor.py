@@ -26,6 +26,7 @@ from __future__ import annotations
 from typing import Callable, List, Optional, Union
 
 from .core import BearingModel, InputError, LoadCase, SolveResult, SolverOptions, SolveState
+from .damage import StreamLife
 from .health import input_error_statuses, LevelHold, row_statuses, solver_status, Status
 from .messages import MisalignmentSample, WrenchSample
 from .settings import MonitorSettings
@@ -64,9 +65,10 @@ class MonitorCore:
     without a solve (the live node after falling behind); ``solved`` and ``failed`` the others.
     """
 
-    def __init__(self, model: BearingModel, settings: MonitorSettings):
+    def __init__(self, model: BearingModel, settings: MonitorSettings, damage_state=None):
         self.model = model
         self.settings = settings
+        self.life = StreamLife(model, settings, damage_state)
         self.state: Optional[SolveState] = None
         self.received = 0
         self.dropped = 0
@@ -107,6 +109,7 @@ class MonitorCore:
         except InputError as err:
             self.failed += 1
             self.state = None
+            self.life.update(wrench.stamp_ns, None)
             return Outcome(wrench, None, self.hold.apply(input_error_statuses(
                 str(err), self.counts(), s), wrench.stamp_ns, s.level_hold_s), 'none', age)
         result = self.model.solve(case, start=self.state, options=SolverOptions(
@@ -119,6 +122,7 @@ class MonitorCore:
             self.failed += 1
             self.state = None                  # reset the warm start after a failure
         counts = self.counts()                     # as of this solve, whenever formatted
-        return Outcome(wrench, result, lambda: self.hold.apply(row_statuses(result, s) + [
+        life = self.life.update(wrench.stamp_ns, result)
+        return Outcome(wrench, result, lambda: self.hold.apply(row_statuses(result, s, life) + [
             solver_status(result, wrench, source, age, counts, s)], wrench.stamp_ns,
             s.level_hold_s), source, age)

@@ -95,6 +95,20 @@ def scalars(result: SolveResult) -> Tuple[np.ndarray, Layout]:
     return np.array(values, dtype=np.float64), [('quantity', len(SCALARS), len(SCALARS))]
 
 
+# life/summary: the life status's numbers for plotting tools, dim 'quantity', in this order.
+LIFE_TOPIC = 'life/summary'
+LIFE_SUMMARY = ('damage', 'revolutions', 'damage_rate_per_h', 'L10r_Mrev', 'L10r_no_edge_Mrev',
+                'L10rh_h', 'S0', 'p_max_pa', 'equivalent_L10r_Mrev', 'remaining_at_current_h',
+                'remaining_at_history_h', 'monitored_s', 'unmonitored_s', 'held_s',
+                'time_above_fatigue_s', 'speed_rpm')
+
+
+def life_summary(values: Dict[str, float]) -> Tuple[np.ndarray, Layout]:
+    """Return :data:`LIFE_SUMMARY` from a dict of those keys (inf for no load) and its layout."""
+    data = np.array([values[name] for name in LIFE_SUMMARY], dtype=np.float64)
+    return data, [('quantity', len(LIFE_SUMMARY), len(LIFE_SUMMARY))]
+
+
 def array_message(types: MessageTypes, values: np.ndarray, layout: Layout):
     """Return a std_msgs/Float64MultiArray of ``values`` (flattened row-major) and layout."""
     dims = [types.multi_array_dimension(label=label, size=size, stride=stride)

@@ -110,14 +110,7 @@ class Pairer:
 
     def nearest(self, stamp_ns: int, latest: Optional[int] = None) -> Optional[MisalignmentSample]:
         """Return the sample nearest in stamp to ``stamp_ns``, none stamped after ``latest``."""
-        if not self.samples:
-            return None
-        # The samples are in stamp order: only the two around stamp_ns can be nearest (the
-        # earlier wins a tie).
-        i = bisect.bisect_left(self.samples, stamp_ns, key=_stamp)
-        around = [self.samples[j] for j in (i - 1, i) if 0 <= j < len(self.samples)
-                  and (latest is None or self.samples[j].stamp_ns <= latest)]
-        return min(around, key=lambda s: abs(s.stamp_ns - stamp_ns)) if around else None
+        return nearest_sample(self.samples, stamp_ns, latest)
 
     def _forget_before(self, stamp_ns: int) -> None:
         # Keep at least one sample so that staleness can still be reported.
@@ -125,5 +118,37 @@ class Pairer:
             self.samples.popleft()
 
 
-def _stamp(sample: MisalignmentSample) -> int:
+def _stamp(sample) -> int:
     return sample.stamp_ns
+
+
+def nearest_sample(samples, stamp_ns: int, latest: Optional[int] = None):
+    """Return the sample of ``samples`` (in stamp order) nearest to ``stamp_ns``, or None."""
+    if not samples:
+        return None
+    # In stamp order only the two around stamp_ns can be nearest (the earlier wins a tie).
+    i = bisect.bisect_left(samples, stamp_ns, key=_stamp)
+    around = [samples[j] for j in (i - 1, i) if 0 <= j < len(samples)
+              and (latest is None or samples[j].stamp_ns <= latest)]
+    return min(around, key=lambda s: abs(s.stamp_ns - stamp_ns)) if around else None
+
+
+class SampleStore:
+    """The recent samples of one input stream in stamp order (e.g. the shaft speed)."""
+
+    def __init__(self, max_samples: int = 4096):
+        self.samples: Deque = deque(maxlen=max_samples)
+
+    def add(self, sample) -> None:
+        """Store a sample; a stamp far behind the newest restarts the store (new time base)."""
+        if self.samples and sample.stamp_ns < self.samples[-1].stamp_ns - BACKWARDS_NS:
+            self.samples.clear()
+        if self.samples and sample.stamp_ns < self.samples[-1].stamp_ns:
+            self.samples = deque(sorted([*self.samples, sample], key=_stamp),
+                                 maxlen=self.samples.maxlen)
+        else:
+            self.samples.append(sample)
+
+    def nearest(self, stamp_ns: int):
+        """Return the sample nearest in stamp to ``stamp_ns`` (None if there is none)."""
+        return nearest_sample(self.samples, stamp_ns)

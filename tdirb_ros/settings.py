@@ -121,6 +121,39 @@ PARAMETERS: Tuple[Parameter, ...] = (
     Parameter('diagnostics_period', float, 1.0, '/diagnostics at most this often: the worst '
               'statuses of the window with its extremes and counts (0 = every wrench)', 's',
               (0.0, 3600.0), scope='node'),
+    # Life and damage (docs/life.md).
+    Parameter('speed_source', str, 'parameter', 'parameter: shaft_speed_rpm; topic: '
+              'shaft/speed (TwistStamped, twist.angular.z in rad/s) paired by stamp',
+              choices=('parameter', 'topic')),
+    # The paper's rated speed of the 5 MW floating direct-drive turbine.
+    Parameter('shaft_speed_rpm', float, 12.1, 'shaft speed when speed_source is parameter',
+              'rpm', (0.0, 100.0)),
+    Parameter('speed_timeout', float, 5.0, 'a speed sample older than this is stale: the state '
+              'counts no damage and the life status WARNs', 's', (0.0, 3600.0)),
+    # Placeholder, owner to confirm: no verified static-safety source for main bearings.
+    Parameter('s0_warn', float, 2.0, 'WARN below this static safety S0', '', (0.0, 1e3)),
+    Parameter('damage_warn', float, 0.5, 'WARN above this cumulative damage (fraction of L10)',
+              '', (0.0, 1e3)),
+    # 60 s: a minute without valid states is not monitored; 10-min SCADA replays need >= 600.
+    Parameter('max_gap_s', float, 60.0, 'longer gaps between valid states count as unmonitored',
+              's', (0.0, 1e7)),
+    Parameter('gap_policy', str, 'skip', 'skip: a gap is unmonitored; hold: it is integrated '
+              'with the last valid damage rate and counted as held', choices=('skip', 'hold')),
+    Parameter('min_speed', float, 0.01, 'below this |speed| no revolutions count', 'rad/s',
+              (0.0, 100.0)),
+    Parameter('life_publish_period', float, 60.0, 'the life status, life/summary and the '
+              'damage state file at most this often (and at shutdown)', 's', (0.1, 1e6),
+              scope='node'),
+    Parameter('damage_state_file', str, '', 'JSON damage state, read at start and written '
+              "atomically at each life publish and at shutdown ('' = none)", scope='node',
+              read_only=True),
+    Parameter('initial_damage', float, 0.0, 'damage at start without a state file (fraction '
+              'of L10)', '', (0.0, 1e3), scope='node', read_only=True),
+    Parameter('initial_revolutions', float, 0.0, 'revolutions at start without a state file',
+              '', (0.0, 1e15), scope='node', read_only=True),
+    Parameter('reset_damage', bool, False, 'start from initial_damage even when the state file '
+              'is of another bearing or unreadable (the old file is kept aside)', scope='node',
+              read_only=True),
     Parameter('frame_id', str, '', "expected header.frame_id of the inputs ('' = any)"),
     Parameter('hardware_id', str, '', "hardware_id of the diagnostics ('' = the node's "
               'namespace; in tdirb replay the --namespace, or tdirb)'),
