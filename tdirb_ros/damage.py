@@ -192,6 +192,7 @@ class StreamLife:
             ('Cr_N', _text(ratings.C_r)), ('Cr_source', ratings.C_r_source)]
         self.window_s0, self.window_p_max = math.inf, 0.0
         total = st.monitored_s + st.unmonitored_s
+        unmonitored = st.unmonitored_s / total if total > 0.0 else 0.0
         level, why = OK, f'damage {st.damage:.3g} of L10, L10r {_text(v["L10r_Mrev"])} Mrev'
         checks = [
             (last is not None and last.S0 < 1.0, ERROR, f'S0 {last.S0 if last else 0:.2f} < 1'),
@@ -202,8 +203,8 @@ class StreamLife:
              f'threshold {self.model.config.fatigue_threshold_pa / 1e6:.0f} MPa'),
             (last is not None and not last.eq60_valid, WARN, 'eq. (60) outside its validity'),
             (self.note.startswith('speed'), WARN, self.note),
-            (total > 0.0 and st.unmonitored_s / total > UNMONITORED_WARN, WARN,
-             f'{100 * st.unmonitored_s / total:.0f} % of the time unmonitored'),
+            (unmonitored > UNMONITORED_WARN, WARN,
+             f'{100 * unmonitored:.0f} % of the time unmonitored'),
             (st.damage > s.damage_warn, WARN, f'damage {st.damage:.3g} > damage_warn '
                                               f'{s.damage_warn:g}')]
         for bad, lvl, text in checks:

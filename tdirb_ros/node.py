@@ -39,7 +39,7 @@ from typing import Optional
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from geometry_msgs.msg import TwistStamped, Vector3Stamped, WrenchStamped
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 import rclpy
@@ -53,12 +53,13 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from .core import BearingModel, ConfigError, load_config, parse_overrides
 from .core.config import PRESET_PATH
+from .damage import load_state, save_state, StateFileError
 from .health import DiagnosticsWindow, stale_statuses
-from .messages import misalignment_sample, wrench_sample
+from .messages import misalignment_sample, speed_sample, wrench_sample
 from .monitor import MonitorCore, Outcome
 from .outputs import (array_message, ARRAY_TOPICS, diagnostics_message, DIAGNOSTICS_TOPIC,
-                      MessageTypes, roller_arrays, scalars, SCALARS_TOPIC, slice_arrays,
-                      SLICE_TOPICS)
+                      life_summary, LIFE_TOPIC, MessageTypes, roller_arrays, scalars,
+                      SCALARS_TOPIC, slice_arrays, SLICE_TOPICS)
 from .pairing import Pairer
 from .settings import BY_NAME, monitor_settings, MonitorSettings, PARAMETERS
 
@@ -127,7 +128,18 @@ class BearingMonitorNode(Node):
             self.settings = self._settings_from(self._current())
         except ValueError as err:                     # e.g. warn above error threshold
             raise InvalidParameterValueException('monitor settings', '', str(err)) from err
-        self.core = MonitorCore(self.model, self.settings)
+        state_file = self.get_parameter('damage_state_file').value or None
+        try:
+            state, note = load_state(
+                state_file, self.model, self.settings,
+                self.get_parameter('initial_damage').value,
+                self.get_parameter('initial_revolutions').value,
+                self.get_parameter('reset_damage').value)
+        except StateFileError as err:
+            raise InvalidParameterValueException('damage_state_file', state_file,
+                                                 str(err)) from err
+        self.state_file = state_file
+        self.core = MonitorCore(self.model, self.settings, state)
         self.pairer = Pairer(self.settings)
         self.last_wrench_wall: Optional[float] = None
         self.last_marker_wall = 0.0
@@ -155,6 +167,11 @@ class BearingMonitorNode(Node):
         self.sub_misalignment = self.create_subscription(
             Vector3Stamped, 'shaft/misalignment', self._on_misalignment, SENSOR_QOS,
             qos_overriding_options=qos_opts)
+        self.sub_speed = self.create_subscription(
+            TwistStamped, 'shaft/speed', self._on_speed, SENSOR_QOS,
+            qos_overriding_options=qos_opts)
+        self.pub_life = self.create_publisher(Float64MultiArray, LIFE_TOPIC, RELIABLE_10)
+        self.create_timer(self.get_parameter('life_publish_period').value, self._publish_life)
         # Runs only while a wrench waits for its misalignment (no 100 Hz wake-ups otherwise).
         self.pairing_timer = self.create_timer(PAIRING_PERIOD, self._solve_ready)
         self.pairing_timer.cancel()
@@ -206,6 +223,38 @@ class BearingMonitorNode(Node):
         for queued in _drain(self.sub_wrench):
             self._enqueue_wrench(queued)
         self._solve_ready()
+
+    def _on_speed(self, msg: TwistStamped) -> None:
+        sample = speed_sample(msg)
+        if sample.error:
+            self.get_logger().error(f'shaft/speed rejected: {sample.error}; the state counts '
+                                    'no damage while the speed is stale',
+                                    throttle_duration_sec=5.0)
+        self.core.life.add_speed(sample)
+
+    def _publish_life(self) -> None:
+        """Publish the life status and life/summary and write the damage state file."""
+        try:
+            life = self.core.life
+            status = life.status(self.settings.name, self.settings.hardware_id)
+            stamp = life.state.last_stamp_ns or self.get_clock().now().nanoseconds
+            self.pub_diag.publish(diagnostics_message(RCLPY_TYPES, [status], stamp, ''))
+            self.pub_life.publish(array_message(RCLPY_TYPES, *life_summary(life.values())))
+            if self.state_file:
+                save_state(self.state_file, life.state)
+        except Exception as err:        # a callback must never kill the node
+            if self.context.ok():
+                self.get_logger().error(f'life publish failed: {err!r}',
+                                        throttle_duration_sec=5.0)
+
+    def destroy_node(self):
+        """Write the damage state (and publish the life) once more before going away."""
+        if getattr(self, 'core', None) is not None and self.state_file:
+            try:
+                save_state(self.state_file, self.core.life.state)
+            except OSError as err:
+                print(f'bearing_monitor: damage state not saved: {err}', file=sys.stderr)
+        return super().destroy_node()
 
     def _on_misalignment(self, msg: Vector3Stamped) -> None:
         self._add_misalignment(msg)

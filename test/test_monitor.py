@@ -246,3 +246,19 @@ def test_a_duplicated_wrench_gets_the_same_answer(core_for):
     first = core.process(_wrench(0), None).result
     again = core.process(_wrench(0), None).result          # same stamp, same loads
     assert np.max(np.abs(again.outer - first.outer)) <= 1e-6 * first.outer.max()
+
+
+def test_the_life_status_of_a_stream(paper_model):
+    from tdirb_ros.damage import StreamLife
+    life = StreamLife(paper_model, MonitorSettings())
+    status = life.status('/m', 'hw')                   # nothing seen yet: no error
+    assert status.level == OK and dict(status.values)['damage'] == '0'
+    core = MonitorCore(paper_model, MonitorSettings(tilt_source='wrench'))
+    for k in range(5):
+        core.process(_wrench(50 * k), None)
+    values = dict(core.life.status('/m', 'hw').values)
+    assert float(values['damage']) > 0.0 and float(values['revolutions']) > 0.0
+    assert values['standard'] == 'ISO/TS 16281:2008' and values['Cr_source'] == \
+        'ISO 281 computed'
+    row = dict(core.process(_wrench(250), None).statuses[0].values)
+    assert {'p_max inner (MPa)', 'S0', 'L10r (Mrev)', 'Damage rate (1/h)'} <= set(row)

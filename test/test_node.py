@@ -20,6 +20,7 @@ test.
 """
 
 import itertools
+import json
 import math
 import os
 import signal
@@ -376,9 +377,11 @@ def test_console_script_runs_and_stops_cleanly_on_sigterm(tmp_path):
     exe = os.path.join(os.path.dirname(sys.executable), 'bearing_monitor')
     ns = f'proc_{os.getpid()}'
     params = os.path.join(os.path.dirname(__file__), '..', 'config', 'tdirb_params.yaml')
+    state = tmp_path / 'damage.json'
     proc = subprocess.Popen([exe, '--ros-args', '-r', f'__ns:=/{ns}', '--params-file', params,
-                             '-p', 'tilt_source:=wrench'], env=dict(os.environ),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             '-p', 'tilt_source:=wrench', '-p', f'damage_state_file:={state}'],
+                            env=dict(os.environ), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
     ctx = Context()
     rclpy.init(context=ctx)
     probe = Probe(ctx, ns)
@@ -392,9 +395,16 @@ def test_console_script_runs_and_stops_cleanly_on_sigterm(tmp_path):
             k += 1
             spin_until(executor, lambda: probe.outer, 0.2)
         assert probe.outer, 'no output from the bearing_monitor process'
+        for j in range(5):                  # a few more states: damage between them
+            probe.send_wrench(T0_NS + (k + j) * 50_000_000)
+            spin_until(executor, lambda: len(probe.outer) > j + 1, 1.0)
         proc.send_signal(signal.SIGTERM)
         code = proc.wait(timeout=15)
-        assert code == 0, proc.stderr.read()[-3000:]
+        err = proc.stderr.read()
+        assert code == 0, err[-3000:]
+        assert '[ERROR]' not in err, err[-3000:]          # a clean stop logs no error
+        saved = json.loads(state.read_text())             # written at shutdown
+        assert saved['damage'] > 0.0 and saved['revolutions'] > 0.0
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -506,3 +516,49 @@ def test_diagnostics_go_out_once_a_period_with_the_window_worst_and_extremes(ros
     msg = probe.scalars[7]
     assert [(d.label, d.size) for d in msg.layout.dim] == [('quantity', len(SCALARS))]
     assert msg.data[SCALARS.index('row1_max_pressure_pa')] > 1.15e9
+
+
+def test_a_state_file_of_another_bearing_is_refused_unless_reset(tmp_path):
+    from tdirb_ros.core.life import DamageAccumulator
+    state = tmp_path / 'damage.json'
+    state.write_text(DamageAccumulator(config_hash='another', damage=0.25).to_json('0.0'))
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        with pytest.raises(InvalidParameterValueException, match='another bearing'):
+            BearingMonitorNode(context=ctx, parameter_overrides=[
+                Parameter('damage_state_file', value=str(state))])
+        node = BearingMonitorNode(context=ctx, parameter_overrides=[
+            Parameter('damage_state_file', value=str(state)),
+            Parameter('reset_damage', value=True), Parameter('initial_damage', value=0.1)])
+        assert node.core.life.state.damage == 0.1
+        assert [p.name for p in tmp_path.iterdir() if 'refused' in p.name]   # kept aside
+        node.destroy_node()
+        assert json.loads(state.read_text())['damage'] == 0.1
+        corrupt = tmp_path / 'corrupt.json'
+        corrupt.write_text('{"damage": 0.3, "revol')
+        with pytest.raises(InvalidParameterValueException, match='not a damage state'):
+            BearingMonitorNode(context=ctx, parameter_overrides=[
+                Parameter('damage_state_file', value=str(corrupt))])
+        assert corrupt.read_text() == '{"damage": 0.3, "revol'              # untouched
+    finally:
+        ctx.try_shutdown()
+
+
+def test_a_killed_node_never_leaves_a_half_written_state_file(tmp_path):
+    exe = os.path.join(os.path.dirname(sys.executable), 'bearing_monitor')
+    state = tmp_path / 'damage.json'
+    for attempt in range(3):
+        proc = subprocess.Popen([exe, '--ros-args', '-r', f'__ns:=/kill_{os.getpid()}',
+                                 '-p', f'damage_state_file:={state}', '-p',
+                                 'life_publish_period:=0.1'], env=dict(os.environ),
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            deadline = time.monotonic() + 20.0
+            while time.monotonic() < deadline and not state.exists():
+                time.sleep(0.02)
+            time.sleep(0.1 + 0.037 * attempt)              # somewhere in the write cycle
+        finally:
+            proc.kill()                                    # SIGKILL: no shutdown handler
+            proc.wait(timeout=10)
+        json.loads(state.read_text())                      # always a whole file
