@@ -30,7 +30,7 @@ from pathlib import Path
 import shutil
 import sys
 import time
-from typing import Callable, Optional
+from typing import Any, Callable, Optional
 
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
 from rosbags.interfaces import QosTime
@@ -41,10 +41,11 @@ import yaml
 
 from . import __version__
 from .core import BearingModel
-from .messages import misalignment_sample, wrench_sample, WrenchSample
+from .messages import misalignment_sample, speed_sample, wrench_sample, WrenchSample
 from .monitor import MonitorCore
 from .outputs import (array_message, ARRAY_TOPICS, diagnostics_message, DIAGNOSTICS_TOPIC,
-                      MessageTypes, roller_arrays, scalars, SCALARS_TOPIC)
+                      life_summary, LIFE_TOPIC, MessageTypes, roller_arrays, scalars,
+                      SCALARS_TOPIC)
 from .pairing import Pairer
 from .settings import MonitorSettings
 
@@ -86,6 +87,8 @@ class ReplaySummary:
     misalignments: int = 0
     copied: int = 0          # input messages copied
     elapsed: float = 0.0
+    life: Any = None         # the stream's life and damage at the end (damage.StreamLife)
+    last_log: Any = None     # (log time, stamp) of the last wrench
 
     def line(self) -> str:
         """One-line summary for the terminal."""
@@ -107,7 +110,8 @@ def replay(input_bag: Path, output_bag: Path, model: BearingModel,
            settings: Optional[MonitorSettings] = None, *, wrench_topic: str = '/shaft/wrench',
            misalignment_topic: str = '/shaft/misalignment', namespace: str = '',
            storage: str = 'mcap', overwrite: bool = False, partial: bool = False,
-           progress: Optional[Callable[[int], None]] = None) -> ReplaySummary:
+           progress: Optional[Callable[[int], None]] = None, speed_topic: str = '/shaft/speed',
+           damage_state=None, life_period_s: float = 60.0) -> ReplaySummary:
     """
     Replay ``input_bag`` through the monitor and write ``output_bag``.
 
@@ -151,7 +155,8 @@ def replay(input_bag: Path, output_bag: Path, model: BearingModel,
         _check_topics(reader, input_bag, wrench_topic, misalignment_topic)
         with Writer(tmp, version=9, storage_plugin=STORAGES[storage]) as writer:
             read_error = _run(reader, writer, model, settings, summary, wrench_topic,
-                              misalignment_topic, namespace, progress)
+                              misalignment_topic, namespace, progress, speed_topic,
+                              damage_state, life_period_s)
     except BaseException as err:
         reader.close()
         shutil.rmtree(tmp_parent, ignore_errors=True)
@@ -231,7 +236,8 @@ def _check_topics(reader, input_bag, wrench_topic, misalignment_topic):
 
 
 def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_topic,
-         namespace, progress):
+         namespace, progress, speed_topic='/shaft/speed', damage_state=None,
+         life_period_s=60.0):
     """Copy and solve; return None, or the exception that stopped the reading of the bag."""
     copies = {}
     writer.set_custom_data(MARK_KEY, __version__)
@@ -247,8 +253,19 @@ def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_to
                for name in ARRAY_TOPICS + (SCALARS_TOPIC,)}
     diag = writer.add_connection(DIAGNOSTICS_TOPIC, DIAGNOSTICS_TYPE, typestore=TYPESTORE,
                                  offered_qos_profiles=[OUTPUT_QOS])
-    core = MonitorCore(model, settings)
+    core = MonitorCore(model, settings, damage_state)
+    summary.life = core.life
     pairer = Pairer(settings, max_pending=1_000_000)
+    life_out = writer.add_connection(output_topic(namespace, LIFE_TOPIC), ARRAY_TYPE,
+                                     typestore=TYPESTORE, offered_qos_profiles=[OUTPUT_QOS])
+    next_life = [None]
+
+    def write_life(t_log, stamp_ns):
+        status = core.life.status(settings.name, settings.hardware_id)
+        writer.write(diag, t_log, TYPESTORE.serialize_cdr(diagnostics_message(
+            ROSBAGS_TYPES, [status], stamp_ns, ''), DIAGNOSTICS_TYPE))
+        writer.write(life_out, t_log, TYPESTORE.serialize_cdr(array_message(
+            ROSBAGS_TYPES, *life_summary(core.life.values())), ARRAY_TYPE))
 
     def emit(now_s, flush=False):
         for wrench, misalignment in pairer.ready(now_s, flush=flush):
@@ -268,6 +285,12 @@ def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_to
             message = diagnostics_message(ROSBAGS_TYPES, outcome.statuses,
                                           wrench.stamp_ns, wrench.frame_id)
             writer.write(diag, t_log, TYPESTORE.serialize_cdr(message, DIAGNOSTICS_TYPE))
+            summary.last_log = (t_log, wrench.stamp_ns)
+            if next_life[0] is None:
+                next_life[0] = wrench.stamp_ns + int(life_period_s * 1e9)
+            elif wrench.stamp_ns >= next_life[0]:      # every life_period_s of bag time
+                write_life(t_log, wrench.stamp_ns)
+                next_life[0] = wrench.stamp_ns + int(life_period_s * 1e9)
 
     messages = reader.messages()
     while True:
@@ -303,8 +326,16 @@ def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_to
                 summary.misalignments += 1
             except (SerdeError, ValueError, AssertionError, IndexError, KeyError):
                 pass
+        elif conn.topic == speed_topic:
+            try:
+                core.life.add_speed(speed_sample(TYPESTORE.deserialize_cdr(raw, conn.msgtype)))
+            except (SerdeError, ValueError, AssertionError, IndexError, KeyError,
+                    AttributeError):
+                pass
         emit(now_s)
     emit(float('inf'), flush=True)
+    if summary.last_log is not None:
+        write_life(*summary.last_log)                 # the final life of the bag
     return None
 
 

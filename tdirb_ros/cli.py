@@ -39,6 +39,7 @@ from .core import (BearingModel, ConfigError, InputError, load_config, LoadCase,
 from .core.checks import number_problem
 from .core.life import LifeModel, LifeResult
 from .core.newton import FAST_ITERATIONS
+from .damage import load_state, save_state, StateFileError
 from .settings import BY_NAME, MONITOR_PARAMETERS, monitor_settings, MonitorSettings
 
 EXIT_OK, EXIT_NOT_CONVERGED, EXIT_BAD_INPUT = 0, 1, 2
@@ -182,6 +183,16 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument('--overwrite', action='store_true', help='replace an existing output')
     replay.add_argument('--partial', action='store_true',
                         help='on a read error keep what was solved as OUTPUT_BAG.partial')
+    replay.add_argument('--speed-topic', default='/shaft/speed',
+                        help='geometry_msgs/TwistStamped shaft speed, used with --speed-source '
+                             'topic (default %(default)s)')
+    replay.add_argument('--damage-state', type=Path, metavar='IN.json',
+                        help='continue the damage of an earlier replay (its --damage-state-out)')
+    replay.add_argument('--damage-state-out', type=Path, metavar='OUT.json',
+                        help='write the final damage state (to continue with the next bag)')
+    replay.add_argument('--life-period', type=_finite_float, default=60.0, metavar='S',
+                        help='life status and life/summary every S seconds of bag time '
+                             '(default %(default)s; also at the end)')
     _add_monitor_options(replay, max_solve_time=OFFLINE_MAX_SOLVE_TIME)
     _add_model_options(replay)
 
@@ -406,14 +417,59 @@ def _run_replay(model: BearingModel, args) -> int:
             progress = terminal_progress(total)
         except Exception:          # the replay itself reports an unreadable bag
             progress = None
+    state = None
+    if args.damage_state is not None:
+        try:
+            state, _ = load_state(args.damage_state, model, settings)
+        except StateFileError as err:
+            raise UsageError(str(err)) from err
+        if not args.damage_state.exists():
+            raise UsageError(f'damage state {args.damage_state} does not exist')
+    life_files = _life_files(args.output)
+    for path in life_files + ([args.damage_state_out] if args.damage_state_out else []):
+        if path.exists() and not args.overwrite and path != args.damage_state:
+            raise UsageError(f'{path} exists (use --overwrite to replace it)')
     summary = replay(args.input, args.output, model, settings, wrench_topic=args.wrench_topic,
                      misalignment_topic=args.misalignment_topic, namespace=args.namespace,
                      storage=args.storage, overwrite=args.overwrite, partial=args.partial,
-                     progress=progress)
+                     progress=progress, speed_topic=args.speed_topic, damage_state=state,
+                     life_period_s=args.life_period)
     if progress:
         sys.stderr.write('\n')
-    print(f'tdirb replay: {summary.line()} -> {args.output}', file=sys.stderr)
+    life = summary.life
+    _write_life_files(life_files, life)
+    if args.damage_state_out is not None:
+        save_state(args.damage_state_out, life.state)
+    print(f'tdirb replay: {summary.line()} -> {args.output}; damage {life.state.damage:.4g} '
+          f'over {life.state.revolutions:.0f} revolutions (summary {life_files[0].name})',
+          file=sys.stderr)
     return EXIT_OK if summary.failed == 0 else EXIT_NOT_CONVERGED
+
+
+def _life_files(output: Path):
+    """Where the final life summary of a replay goes: beside the output bag."""
+    return [output.with_name(output.name + '_life.json'),
+            output.with_name(output.name + '_life_histogram.csv')]
+
+
+def _write_life_files(paths, life) -> None:
+    """Write the cumulative life block and the revolutions histograms, atomically."""
+    values = {k: (None if isinstance(v, float) and math.isinf(v) else v)
+              for k, v in life.values().items()}
+    histogram = [{'by': kind, 'from': lo, 'to': hi, 'revolutions': rev}
+                 for kind, lo, hi, rev in life.histograms()]
+    with atomic_path(paths[0]) as tmp:
+        tmp.write_text(json.dumps({'standard': 'ISO/TS 16281:2008',
+                                   'C_r_N': life.life.ratings.C_r,
+                                   'C_r_source': life.life.ratings.C_r_source,
+                                   'cumulative': values, 'histogram': [
+                                       {k: (None if isinstance(v, float) and math.isinf(v)
+                                            else v) for k, v in row.items()}
+                                       for row in histogram]}, indent=1))
+    with atomic_path(paths[1]) as tmp, open(tmp, 'w', newline='') as out:
+        writer = csv.DictWriter(out, ('by', 'from', 'to', 'revolutions'))
+        writer.writeheader()
+        writer.writerows(histogram)
 
 
 def _run_play(args) -> int:

@@ -107,6 +107,9 @@ class StreamLife:
         self.note = ''                   # why the last state did not count (or '')
         self.window_s0 = math.inf
         self.window_p_max = 0.0
+        # Revolutions by p_max (100 MPa bins) and by L10r decade: a duty-cycle export.
+        self.by_pressure: Dict[int, float] = {}
+        self.by_decade: Dict[int, float] = {}
 
     def add_speed(self, sample: SpeedSample) -> None:
         """Store a shaft speed sample (topic speed source)."""
@@ -137,6 +140,7 @@ class StreamLife:
             except InputError as err:
                 valid, self.note = False, f'life not computed: {err}'
         rate = life.damage_rate_per_h / 3600.0 if life is not None else 0.0
+        revolutions = self.state.revolutions
         try:
             self.state.add(stamp_ns, rate if valid else 0.0, rpm * RPM_TO_RAD_S,
                            valid and life is not None,
@@ -148,7 +152,22 @@ class StreamLife:
             self.last = life
             self.window_s0 = min(self.window_s0, life.S0)
             self.window_p_max = max(self.window_p_max, life.p_max_pa)
+            turned = self.state.revolutions - revolutions
+            if turned > 0.0:
+                bin_mpa = int(life.p_max_pa / 1e8) * 100
+                self.by_pressure[bin_mpa] = self.by_pressure.get(bin_mpa, 0.0) + turned
+                decade = 99 if math.isinf(life.L10r_Mrev) else math.floor(
+                    math.log10(life.L10r_Mrev))
+                self.by_decade[decade] = self.by_decade.get(decade, 0.0) + turned
         return life
+
+    def histograms(self):
+        """Return rows (kind, lower bound, upper bound, revolutions) of both histograms."""
+        rows = [('p_max_MPa', b, b + 100, r) for b, r in sorted(self.by_pressure.items())]
+        rows += [('L10r_Mrev', 10.0 ** d if d != 99 else math.inf,
+                  10.0 ** (d + 1) if d != 99 else math.inf, r)
+                 for d, r in sorted(self.by_decade.items())]
+        return rows
 
     def values(self) -> Dict[str, float]:
         """Return the cumulative numbers of the life status (inf where a life is infinite)."""

@@ -171,7 +171,8 @@ def bag_series(output_bag: Path, namespace: str = '', wrench_topic: str = '/shaf
             msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
             kind = wanted[conn.topic]
             if kind == 'diagnostics':
-                diags[t] = msg
+                if not msg.status[-1].name.endswith(': life'):   # per wrench only
+                    diags[t] = msg
             elif kind == 'wrench':
                 forces[t] = float(msg.wrench.force.z)     # outputs share its log time
             else:

@@ -15,6 +15,7 @@
 """Offline replay: bags written in tmp_path, replayed, and read back with rosbags."""
 
 import collections
+import json
 import math
 import os
 from pathlib import Path
@@ -45,11 +46,20 @@ def _samples(n=6, tilt=True, fz0=400e3):
 
 
 def _read(path):
-    """Topic -> list of (log time, message)."""
+    """
+    Topic -> list of (log time, message).
+
+    ``/diagnostics`` holds the per-wrench statuses; the life statuses written every
+    life_publish_period and at the end are under the key ``life``.
+    """
     out = collections.defaultdict(list)
     with Reader(path) as reader:
         for conn, t, raw in reader.messages():
-            out[conn.topic].append((t, TYPESTORE.deserialize_cdr(raw, conn.msgtype)))
+            msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
+            topic = conn.topic
+            if topic == '/diagnostics' and msg.status[-1].name.endswith(': life'):
+                topic = 'life'
+            out[topic].append((t, msg))
     return out
 
 
@@ -302,3 +312,44 @@ def test_bundled_bags_are_what_the_generator_writes(tmp_path):
         for f in path.iterdir():
             assert (shipped / f.name).read_bytes() == f.read_bytes(), f.name
         assert sum(f.stat().st_size for f in shipped.iterdir()) < 2 * 1024 * 1024
+
+
+def test_hourly_bags_replayed_one_after_another_give_the_damage_of_one_long_bag(tmp_path):
+    # The damage state carries the last state across the split, so the interval between the
+    # bags is integrated too. The bookkeeping is exact (test_life chains the accumulator to
+    # rounding); what differs is the second bag's first solve, which starts cold and so agrees
+    # with the long bag's warm one only to the ring tolerance: 1e-8 relative here.
+    from tools.bagtools import paper_axial_sweep
+    samples = paper_axial_sweep()[:200]
+    for name, part in (('whole', samples), ('a', samples[:100]), ('b', samples[100:])):
+        write_bag(tmp_path / name, part)
+    assert main(['replay', str(tmp_path / 'whole'), '-o', str(tmp_path / 'ow'),
+                 '--damage-state-out', str(tmp_path / 'whole.json')]) == 0
+    assert main(['replay', str(tmp_path / 'a'), '-o', str(tmp_path / 'oa'),
+                 '--damage-state-out', str(tmp_path / 'a.json')]) == 0
+    assert main(['replay', str(tmp_path / 'b'), '-o', str(tmp_path / 'ob'), '--damage-state',
+                 str(tmp_path / 'a.json'), '--damage-state-out', str(tmp_path / 'b.json')]) == 0
+    whole = json.loads((tmp_path / 'whole.json').read_text())
+    chained = json.loads((tmp_path / 'b.json').read_text())
+    assert whole['damage'] > 0.0
+    assert chained['damage'] == pytest.approx(whole['damage'], rel=1e-8)
+    assert chained['revolutions'] == pytest.approx(whole['revolutions'], rel=1e-12)
+    # The output bag carries the life too, and a summary lies beside it.
+    topics = _read(tmp_path / 'ow')
+    assert topics['life'] and '/life/summary' in topics
+    summary = json.loads((tmp_path / 'ow_life.json').read_text())
+    assert summary['cumulative']['damage'] == pytest.approx(whole['damage'])
+    assert (tmp_path / 'ow_life_histogram.csv').read_text().startswith('by,from,to')
+
+
+def test_a_damage_state_of_another_bearing_or_corrupt_is_refused(tmp_path, capsys):
+    write_bag(tmp_path / 'in', _samples(3))
+    assert main(['replay', str(tmp_path / 'in'), '-o', str(tmp_path / 'o1'),
+                 '--damage-state-out', str(tmp_path / 's.json')]) == 0
+    assert main(['replay', str(tmp_path / 'in'), '-o', str(tmp_path / 'o2'), '--set',
+                 'slices=40', '--damage-state', str(tmp_path / 's.json')]) == 2
+    assert 'another bearing configuration' in capsys.readouterr().err
+    (tmp_path / 'bad.json').write_text('{"damage": 0.1, "rev')
+    assert main(['replay', str(tmp_path / 'in'), '-o', str(tmp_path / 'o3'),
+                 '--damage-state', str(tmp_path / 'bad.json')]) == 2
+    assert 'not a damage state' in capsys.readouterr().err

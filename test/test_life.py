@@ -223,3 +223,18 @@ def test_solve_with_life_prints_and_writes_the_documented_keys(capsys):
     assert main(['solve', '--fx', '1090e3', '--fz', '350e3', '--tilt-x', '0', '--tilt-y', '0',
                  '--life']) == 0
     assert 'L10r 2818 Mrev' in capsys.readouterr().out
+
+
+def test_a_damage_state_continued_through_its_file_is_exact():
+    rates = [1e-9 * (1.0 + 0.5 * math.sin(k / 7.0)) for k in range(200)]
+    whole = DamageAccumulator()
+    for k, rate in enumerate(rates):
+        whole.add(k * 100_000_000, rate, 1.3, True)
+    first = DamageAccumulator()
+    for k, rate in enumerate(rates[:90]):
+        first.add(k * 100_000_000, rate, 1.3, True)
+    second = DamageAccumulator.from_json(first.to_json('0'), '')
+    for k, rate in enumerate(rates[90:], start=90):
+        second.add(k * 100_000_000, rate, 1.3, True)
+    assert second.damage == pytest.approx(whole.damage, rel=1e-15)
+    assert second.revolutions == pytest.approx(whole.revolutions, rel=1e-15)
