@@ -149,6 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model_options(batch)
     _add_time_bound(batch)
     batch.add_argument('--overwrite', action='store_true', help='replace an existing output')
+    _add_life_options(batch)
     batch.add_argument('--keep-going', action='store_true',
                        help='write an error record for a bad row and go on (exit code 2 still '
                             'reports the bad rows)')
@@ -582,6 +583,18 @@ def _parse_row(row) -> LoadCase:
     return LoadCase.from_components(**values)
 
 
+LIFE_COLUMNS = ('L10r_mrev', 'L10r_no_edge_mrev', 'L10rh_h', 'damage_rate_per_h', 'S0',
+                'p_max_pa', 'eq60_valid')
+
+
+def life_row(life: LifeResult) -> dict:
+    """Return the batch CSV's life columns of one case ('inf' for an infinite life)."""
+    values = (life.L10r_Mrev, life.L10r_no_edge_Mrev, life.L10rh_h, life.damage_rate_per_h,
+              life.S0, life.p_max_pa, life.eq60_valid)
+    return {k: (v if isinstance(v, bool) else repr(float(v))) for k, v in zip(LIFE_COLUMNS,
+                                                                              values)}
+
+
 def summary_row(index: int, stamp, result: Optional[SolveResult], error: str = '') -> dict:
     """One CSV summary row (SI) for a solved case, or an error record."""
     row = dict.fromkeys(SUMMARY_COLUMNS, '')
@@ -626,8 +639,10 @@ def _run_batch(model: BearingModel, args) -> int:
         raise UsageError(f'output {args.output} exists (use --overwrite to replace it)')
     show_progress = sys.stderr.isatty()
     n_bad_input = n_not_converged = n_cases = 0
+    life_model = LifeModel(model) if args.life else None
+    columns = SUMMARY_COLUMNS[:-1] + (LIFE_COLUMNS if args.life else ()) + ('error',)
     with atomic_path(args.output) as tmp, open(tmp, 'w', newline='') as out:
-        csv_out = csv.DictWriter(out, SUMMARY_COLUMNS) if suffix == '.csv' else None
+        csv_out = csv.DictWriter(out, columns) if suffix == '.csv' else None
         if csv_out:
             csv_out.writeheader()
         state = None
@@ -643,15 +658,22 @@ def _run_batch(model: BearingModel, args) -> int:
             else:
                 n_bad_input += 1
                 state = None
+            life = life_model.evaluate(result, args.speed_rpm) \
+                if life_model is not None and result is not None else None
             if csv_out:
-                csv_out.writerow(summary_row(item.index, item.stamp, result, item.error or ''))
+                row = summary_row(item.index, item.stamp, result, item.error or '')
+                if life is not None:
+                    row.update(life_row(life))
+                csv_out.writerow(row)
             else:
                 record = {'case': item.index, 'line': item.line, 'stamp': item.stamp}
                 if result is None:
                     record.update(converged=False, status='input_error', error=item.error)
                 else:
                     record.update(result.to_dict())
-                out.write(json.dumps(record) + '\n')
+                if life is not None:
+                    record['life'] = life.to_dict()
+                out.write(json.dumps(record, allow_nan=False) + '\n')
             if show_progress:
                 _progress(n_cases)
         if show_progress:
