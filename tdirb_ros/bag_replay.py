@@ -274,7 +274,7 @@ def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_to
             if outcome.result is not None:
                 arrays, layout = roller_arrays(outcome.result)
                 arrays = {name: (values, layout) for name, values in arrays.items()}
-                arrays[SCALARS_TOPIC] = scalars(outcome.result)
+                arrays[SCALARS_TOPIC] = scalars(outcome.result, outcome.life, outcome.damage)
                 for name, (values, layout) in arrays.items():
                     writer.write(outputs[name], t_log, TYPESTORE.serialize_cdr(
                         array_message(ROSBAGS_TYPES, values, layout), ARRAY_TYPE))

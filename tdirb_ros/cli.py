@@ -39,7 +39,8 @@ from .core import (BearingModel, ConfigError, InputError, load_config, LoadCase,
 from .core.checks import number_problem
 from .core.life import LifeModel, LifeResult
 from .core.newton import FAST_ITERATIONS
-from .damage import load_state, save_state, StateFileError
+from .damage import (life_summary_files, load_state, save_state, StateFileError,
+                     write_life_summary)
 from .settings import BY_NAME, MONITOR_PARAMETERS, monitor_settings, MonitorSettings
 
 EXIT_OK, EXIT_NOT_CONVERGED, EXIT_BAD_INPUT = 0, 1, 2
@@ -426,7 +427,7 @@ def _run_replay(model: BearingModel, args) -> int:
             raise UsageError(str(err)) from err
         if not args.damage_state.exists():
             raise UsageError(f'damage state {args.damage_state} does not exist')
-    life_files = _life_files(args.output)
+    life_files = life_summary_files(args.output)
     for path in life_files + ([args.damage_state_out] if args.damage_state_out else []):
         if path.exists() and not args.overwrite and path != args.damage_state:
             raise UsageError(f'{path} exists (use --overwrite to replace it)')
@@ -438,39 +439,13 @@ def _run_replay(model: BearingModel, args) -> int:
     if progress:
         sys.stderr.write('\n')
     life = summary.life
-    _write_life_files(life_files, life)
+    write_life_summary(life_files, life)
     if args.damage_state_out is not None:
         save_state(args.damage_state_out, life.state)
     print(f'tdirb replay: {summary.line()} -> {args.output}; damage {life.state.damage:.4g} '
           f'over {life.state.revolutions:.0f} revolutions (summary {life_files[0].name})',
           file=sys.stderr)
     return EXIT_OK if summary.failed == 0 else EXIT_NOT_CONVERGED
-
-
-def _life_files(output: Path):
-    """Where the final life summary of a replay goes: beside the output bag."""
-    return [output.with_name(output.name + '_life.json'),
-            output.with_name(output.name + '_life_histogram.csv')]
-
-
-def _write_life_files(paths, life) -> None:
-    """Write the cumulative life block and the revolutions histograms, atomically."""
-    values = {k: (None if isinstance(v, float) and math.isinf(v) else v)
-              for k, v in life.values().items()}
-    histogram = [{'by': kind, 'from': lo, 'to': hi, 'revolutions': rev}
-                 for kind, lo, hi, rev in life.histograms()]
-    with atomic_path(paths[0]) as tmp:
-        tmp.write_text(json.dumps({'standard': 'ISO/TS 16281:2008',
-                                   'C_r_N': life.life.ratings.C_r,
-                                   'C_r_source': life.life.ratings.C_r_source,
-                                   'cumulative': values, 'histogram': [
-                                       {k: (None if isinstance(v, float) and math.isinf(v)
-                                            else v) for k, v in row.items()}
-                                       for row in histogram]}, indent=1))
-    with atomic_path(paths[1]) as tmp, open(tmp, 'w', newline='') as out:
-        writer = csv.DictWriter(out, ('by', 'from', 'to', 'revolutions'))
-        writer.writeheader()
-        writer.writerows(histogram)
 
 
 def _run_play(args) -> int:

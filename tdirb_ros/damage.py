@@ -21,6 +21,8 @@ state file.
 
 from __future__ import annotations
 
+import csv
+import json
 import math
 import os
 from pathlib import Path
@@ -28,6 +30,7 @@ import time
 from typing import Dict, Optional, Tuple
 
 from . import __version__
+from .atomic import atomic_path
 from .core import InputError, SolveResult
 from .core.life import config_hash, DamageAccumulator, LifeModel, LifeResult, STANDARD
 from .health import ERROR, OK, Status, WARN
@@ -236,3 +239,29 @@ class StreamLife:
 
 def _text(value: float) -> str:
     return 'inf' if isinstance(value, float) and math.isinf(value) else f'{value:.6g}'
+
+
+def life_summary_files(output: Path):
+    """Where the final life summary of a replay goes: beside the output bag."""
+    return [output.with_name(output.name + '_life.json'),
+            output.with_name(output.name + '_life_histogram.csv')]
+
+
+def write_life_summary(paths, life) -> None:
+    """Write the cumulative life block and the revolutions histograms, atomically."""
+    values = {k: (None if isinstance(v, float) and math.isinf(v) else v)
+              for k, v in life.values().items()}
+    histogram = [{'by': kind, 'from': lo, 'to': hi, 'revolutions': rev}
+                 for kind, lo, hi, rev in life.histograms()]
+    with atomic_path(paths[0]) as tmp:
+        tmp.write_text(json.dumps({'standard': 'ISO/TS 16281:2008',
+                                   'C_r_N': life.life.ratings.C_r,
+                                   'C_r_source': life.life.ratings.C_r_source,
+                                   'cumulative': values, 'histogram': [
+                                       {k: (None if isinstance(v, float) and math.isinf(v)
+                                            else v) for k, v in row.items()}
+                                       for row in histogram]}, indent=1))
+    with atomic_path(paths[1]) as tmp, open(tmp, 'w', newline='') as out:
+        writer = csv.DictWriter(out, ('by', 'from', 'to', 'revolutions'))
+        writer.writeheader()
+        writer.writerows(histogram)

@@ -42,9 +42,11 @@ class Outcome:
 
     def __init__(self, wrench: WrenchSample, result: Optional[SolveResult],
                  statuses: Union[List[Status], Callable[[], List[Status]]], tilt_source: str,
-                 misalignment_age: Optional[float]):
+                 misalignment_age: Optional[float], life=None, damage: float = 0.0):
         self.wrench = wrench
         self.result = result
+        self.life = life                  # the state's LifeResult (None: not rated)
+        self.damage = damage              # the stream's cumulative damage after it
         self._statuses = statuses
         self.tilt_source = tilt_source
         self.misalignment_age = misalignment_age
@@ -125,4 +127,4 @@ class MonitorCore:
         life = self.life.update(wrench.stamp_ns, result)
         return Outcome(wrench, result, lambda: self.hold.apply(row_statuses(result, s, life) + [
             solver_status(result, wrench, source, age, counts, s)], wrench.stamp_ns,
-            s.level_hold_s), source, age)
+            s.level_hold_s), source, age, life, self.life.state.damage)

@@ -336,7 +336,8 @@ class BearingMonitorNode(Node):
                 for name, values in arrays.items():
                     self.pub_slices[name].publish(array_message(RCLPY_TYPES, values, layout))
             if self.pub_scalars.get_subscription_count():
-                self.pub_scalars.publish(array_message(RCLPY_TYPES, *scalars(result)))
+                self.pub_scalars.publish(array_message(RCLPY_TYPES, *scalars(
+                    result, outcome.life, outcome.damage)))
             self._maybe_markers(result)
         self.window.add(outcome.statuses, outcome.wrench.stamp_ns)
         self.last_frame = outcome.wrench.frame_id

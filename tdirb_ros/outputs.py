@@ -39,7 +39,8 @@ SCALARS_TOPIC = 'bearing_monitor/scalars'
 ROW_SCALARS = ('max_load_n', 'max_load_azimuth_rad', 'max_pressure_pa', 'non_contact_arc_rad',
                'max_flange_load_n')
 SCALARS = tuple(f'row{k}_{name}' for k in (1, 2) for name in ROW_SCALARS) + (
-    'converged', 'iterations', 'evaluations', 'residual', 'solve_time_s')
+    'converged', 'iterations', 'evaluations', 'residual', 'solve_time_s',
+    'L10r_Mrev', 'S0', 'damage_rate_per_h', 'damage')
 DIAGNOSTICS_TOPIC = '/diagnostics'
 
 Layout = List[Tuple[str, int, int]]           # (label, size, stride) per dimension
@@ -84,14 +85,22 @@ def slice_arrays(result: SolveResult) -> Tuple[Dict[str, np.ndarray], Layout]:
     return arrays, row_major_layout(('row', 'roller', 'slice'), result.slice_inner.shape)
 
 
-def scalars(result: SolveResult) -> Tuple[np.ndarray, Layout]:
-    """Return the per-wrench scalars of :data:`SCALARS` (in that order) and their layout."""
+def scalars(result: SolveResult, life=None, damage: float = 0.0) -> Tuple[np.ndarray, Layout]:
+    """
+    Return the per-wrench scalars of :data:`SCALARS` (in that order) and their layout.
+
+    ``life`` is the state's LifeResult (None: NaN for its fields), ``damage`` the cumulative
+    damage of the stream so far.
+    """
     values = []
     for row in result.rows:
         values += [row.max_load, row.max_load_azimuth, row.max_pressure, row.non_contact_arc,
                    row.max_flange_load]
     values += [float(result.converged), result.iterations, result.evaluations,
                result.residual, result.solve_time]
+    values += [life.L10r_Mrev, life.S0, life.damage_rate_per_h] if life is not None \
+        else [np.nan] * 3
+    values.append(damage)
     return np.array(values, dtype=np.float64), [('quantity', len(SCALARS), len(SCALARS))]
 
 

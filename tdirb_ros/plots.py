@@ -254,4 +254,56 @@ def plot_bag(output_bag: Path, directory: Path, namespace: str = '',
         ax.legend(loc='upper left', bbox_to_anchor=(1.08, 1.0), **LEGEND)
     tilt_axis.legend(loc='lower left', bbox_to_anchor=(1.08, 0.0), **LEGEND)
     fig.tight_layout()
-    return [_save(fig, directory / f'{Path(output_bag).name}_time_series.png')]
+    paths = [_save(fig, directory / f'{Path(output_bag).name}_time_series.png')]
+    damage = bag_damage(output_bag, namespace)
+    if damage is not None:
+        paths.append(_plot_damage(output_bag, directory, *damage))
+    return paths
+
+
+def bag_damage(output_bag: Path, namespace: str = ''):
+    """Return (t [s], cumulative damage, histogram rows or []) of a replayed bag, or None."""
+    import json
+    from rosbags.rosbag2 import Reader
+    from .bag_replay import output_topic, TYPESTORE
+    from .outputs import SCALARS, SCALARS_TOPIC
+    topic = output_topic(namespace, SCALARS_TOPIC)
+    t, damage = [], []
+    with Reader(Path(output_bag)) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        if not conns:
+            return None
+        for conn, stamp, raw in reader.messages(connections=conns):
+            data = TYPESTORE.deserialize_cdr(raw, conn.msgtype).data
+            if len(data) == len(SCALARS):
+                t.append(stamp)
+                damage.append(data[SCALARS.index('damage')])
+    if not t:
+        return None
+    summary = Path(output_bag).with_name(Path(output_bag).name + '_life.json')
+    histogram = []
+    if summary.is_file():
+        histogram = [row for row in json.loads(summary.read_text())['histogram']
+                     if row['by'] == 'p_max_MPa']
+    return (np.array(t) - t[0]) * 1e-9, np.array(damage), histogram
+
+
+def _plot_damage(output_bag, directory, t, damage, histogram) -> Path:
+    fig, axes = plt.subplots(1, 2 if histogram else 1, figsize=FIGSIZE, squeeze=False)
+    ax = axes[0, 0]
+    ax.plot(t, damage * 1e9, color='tab:red')
+    ax.set_xlabel('time since first wrench [s]')
+    ax.set_ylabel('cumulative damage D [1e-9 of the L10 life]')
+    ax.set_title(f'{Path(output_bag).name}: damage (Miner, ISO/TS 16281 L10r)', fontsize=11)
+    ax.grid(True, alpha=0.3)
+    if histogram:
+        ax = axes[0, 1]
+        lows = [row['from'] for row in histogram]
+        ax.bar(lows, [row['revolutions'] for row in histogram], width=90, align='edge',
+               color='tab:gray')
+        ax.set_xlabel('p_max bin [MPa] (100 MPa wide)')
+        ax.set_ylabel('revolutions')
+        ax.set_title('revolutions by maximum contact pressure', fontsize=11)
+        ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    return _save(fig, Path(directory) / f'{Path(output_bag).name}_damage.png')

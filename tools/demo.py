@@ -69,6 +69,7 @@ def main(argv=None) -> int:
     from geometry_msgs.msg import Vector3Stamped, WrenchStamped
     from rclpy.qos import qos_profile_sensor_data
     from tdirb_ros.bag_replay import replay, written_by_replay
+    from tdirb_ros.damage import life_summary_files, write_life_summary
     from tdirb_ros.plots import plot_bag, plot_solve
 
     print(f'tdirb demo: bearing_monitor + tdirb play {args.bag.name} (x{args.rate:g}), '
@@ -151,6 +152,14 @@ def main(argv=None) -> int:
         shutil.rmtree(previous)            # this demo's own output from before bags were marked
     summary = replay(args.bag, previous, model, overwrite=True)
     print(f'offline replay: {summary.line()} -> {out / "replay"}')
+    life = summary.life
+    write_life_summary(life_summary_files(previous), life)
+    v = life.values()
+    print(f'life ({v["speed_rpm"]:.1f} rpm, C_r {life.life.ratings.C_r / 1e6:.2f} MN computed by '
+          f'ISO 281): damage {v["damage"]:.3g} of the L10 life over {v["revolutions"]:.1f} '
+          f'revolutions; damage rate now {v["damage_rate_per_h"]:.3g} per hour; remaining '
+          f'life at the present load {v["remaining_at_current_h"]:.3g} h; static safety now '
+          f'S0 {v["S0"]:.2f}')
     paths = plot_bag(out / 'replay', out / 'plots')
     paths += plot_solve(model.solve(LoadCase.from_components(
         fx=1090e3, fz=550e3, tilt_x=0.0, tilt_y=4e-3)), out / 'plots',
