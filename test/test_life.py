@@ -238,3 +238,12 @@ def test_a_damage_state_continued_through_its_file_is_exact():
         second.add(k * 100_000_000, rate, 1.3, True)
     assert second.damage == pytest.approx(whole.damage, rel=1e-15)
     assert second.revolutions == pytest.approx(whole.revolutions, rel=1e-15)
+
+
+def test_the_readme_duty_example_ships_and_runs(tmp_path, capsys):
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1]
+    assert 'tdirb duty examples/duty.csv' in (root / 'README.md').read_text()
+    assert main(['duty', str(root / 'examples' / 'duty.csv'), '-o',
+                 str(tmp_path / 'duty.csv')]) == 0
+    assert 'duty cycle (Miner): L10r' in capsys.readouterr().out

@@ -562,3 +562,26 @@ def test_a_killed_node_never_leaves_a_half_written_state_file(tmp_path):
             proc.kill()                                    # SIGKILL: no shutdown handler
             proc.wait(timeout=10)
         json.loads(state.read_text())                      # always a whole file
+
+
+def test_the_life_status_and_summary_are_published(ros):
+    from tdirb_ros.outputs import LIFE_SUMMARY
+    executor, node, probe = ros(tilt_source='wrench', life_publish_period=0.2)
+    summaries = []
+    probe.node.create_subscription(Float64MultiArray, f'/{probe.ns}/life/summary',
+                                   summaries.append, RELIABLE)
+    for k in range(4):
+        probe.send_wrench(T0_NS + k * 50_000_000)
+    assert spin_until(executor, lambda: node.core.solved == 4)
+    fqn = node.get_fully_qualified_name()
+    assert spin_until(executor, lambda: [d for d in probe.diag if d.status[-1].name
+                                         == f'{fqn}: life' and float(values(
+                                             d.status[-1])['damage']) > 0.0], 5.0)
+    life = [d for d in probe.diag if d.status[-1].name == f'{fqn}: life'][-1].status[-1]
+    kv = values(life)
+    assert kv['standard'] == 'ISO/TS 16281:2008' and float(kv['revolutions']) > 0.0
+    assert spin_until(executor, lambda: summaries, 5.0)
+    msg = summaries[-1]
+    assert [(d.label, d.size) for d in msg.layout.dim] == [('quantity', len(LIFE_SUMMARY))]
+    row = values([d for d in ours(probe, node) if len(d.status) == 3][-1].status[0])
+    assert {'S0', 'L10r (Mrev)', 'Damage rate (1/h)'} <= set(row)
