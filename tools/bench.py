@@ -116,6 +116,30 @@ print(json.dumps({'read': s.read, 'solved': s.solved, 'failed': s.failed,
 """
 
 
+def _life_section(model):
+    """Cost of one life evaluation against a warm solve of the same case (same run)."""
+    from tdirb_ros.core.life import LifeModel
+    life = LifeModel(model)
+    cases = _sweeps()['case (a)']
+    state, results = None, []
+    warm, rated = [], []
+    for _ in range(REPEATS):
+        for case in cases:
+            t0 = time.perf_counter()
+            result = model.solve(case, start=state)
+            warm.append(time.perf_counter() - t0)
+            state = result.state
+            t0 = time.perf_counter()
+            life.evaluate(result, 12.1)
+            rated.append(time.perf_counter() - t0)
+    w, r = np.median(warm) * 1e3, np.median(rated) * 1e3
+    return ['', '## Life evaluation (ISO/TS 16281 lamina method, per solved state)', '',
+            '| case (a) sweep, warm | median ms |', '|---|---|',
+            f'| solve | {w:.3f} |', f'| life evaluation of that state | {r:.3f} |', '',
+            f'The life costs {100 * r / w:.0f} % of a warm solve in this run (the node and the '
+            'replay rate every state).', '']
+
+
 def _robustness_section(cases_per_cell=200):
     """Cold solves of seeded random cases for every setting (tools/robustness.py)."""
     from .robustness import MAX_TIME_S, table
@@ -239,6 +263,7 @@ def main(argv=None) -> int:
         'leave or enter contact.',
         '',
     ]
+    lines += _life_section(model)
     lines += _robustness_section()
     lines += _replay_section()
     from .bench_node import node_section
