@@ -252,7 +252,9 @@ def _add_monitor_options(p: argparse.ArgumentParser, **defaults) -> None:
         kwargs = {'choices': param.choices} if param.choices else {
             'type': {float: _finite_float, int: int, str: str}[param.kind],
             'metavar': param.unit.upper() or param.kind.__name__.upper()}
-        p.add_argument('--' + param.name.replace('_', '-'), default=default,
+        names = ['--' + param.name.replace('_', '-')] + (
+            ['--speed-rpm'] if param.name == 'shaft_speed_rpm' else [])
+        p.add_argument(*names, default=default,
                        help=f'{param.describe()} (default: {_shown(default)})'.replace('%', '%%'),
                        **kwargs)
 

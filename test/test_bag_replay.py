@@ -318,7 +318,7 @@ def test_hourly_bags_replayed_one_after_another_give_the_damage_of_one_long_bag(
     # The damage state carries the last state across the split, so the interval between the
     # bags is integrated too. The bookkeeping is exact (test_life chains the accumulator to
     # rounding); what differs is the second bag's first solve, which starts cold and so agrees
-    # with the long bag's warm one only to the ring tolerance: 1e-8 relative here.
+    # with the long bag's warm one only to the ring tolerance (3e-10 relative measured).
     from tools.bagtools import paper_axial_sweep
     samples = paper_axial_sweep()[:200]
     for name, part in (('whole', samples), ('a', samples[:100]), ('b', samples[100:])):
@@ -332,7 +332,7 @@ def test_hourly_bags_replayed_one_after_another_give_the_damage_of_one_long_bag(
     whole = json.loads((tmp_path / 'whole.json').read_text())
     chained = json.loads((tmp_path / 'b.json').read_text())
     assert whole['damage'] > 0.0
-    assert chained['damage'] == pytest.approx(whole['damage'], rel=1e-8)
+    assert chained['damage'] == pytest.approx(whole['damage'], rel=1e-9)
     assert chained['revolutions'] == pytest.approx(whole['revolutions'], rel=1e-12)
     # The output bag carries the life too, and a summary lies beside it.
     topics = _read(tmp_path / 'ow')

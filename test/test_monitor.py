@@ -262,3 +262,29 @@ def test_the_life_status_of_a_stream(paper_model):
         'ISO 281 computed'
     row = dict(core.process(_wrench(250), None).statuses[0].values)
     assert {'p_max inner (MPa)', 'S0', 'L10r (Mrev)', 'Damage rate (1/h)'} <= set(row)
+
+
+def test_bad_or_stale_speed_counts_no_damage_and_keeps_what_was_counted(paper_model):
+    from tdirb_ros.messages import speed_sample
+    from types import SimpleNamespace as NS
+
+    def twist(stamp_ms, omega):
+        return speed_sample(NS(header=NS(stamp=NS(sec=0, nanosec=stamp_ms * MS), frame_id=''),
+                               twist=NS(angular=NS(x=0.0, y=0.0, z=omega))))
+
+    core = MonitorCore(paper_model, MonitorSettings(tilt_source='wrench', speed_source='topic',
+                                                    speed_timeout=0.2))
+    core.life.add_speed(twist(0, 1.27))
+    for k in range(3):
+        core.process(_wrench(50 * k), None)
+    counted = core.life.state.damage
+    assert counted > 0.0
+    bad = twist(150, float('nan'))
+    assert 'twist.angular.z is not finite' in bad.error
+    core.life.add_speed(bad)                               # refused: never stored
+    core.life.add_speed(twist(160, 1e4))                   # absurd: refused too
+    for k in range(3, 12):                                 # the last good sample goes stale
+        core.process(_wrench(50 * k), None)
+    status = core.life.status('/m', 'hw')
+    assert core.life.state.damage < counted * 3.0 and core.life.state.unmonitored_s > 0.0
+    assert status.level == WARN and 'speed' in status.message
