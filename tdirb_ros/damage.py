@@ -208,7 +208,9 @@ class StreamLife:
             ('Pref_N', _text(last.P_ref_N if last else 0.0)),
             ('S0_min_window', _text(self.window_s0)),
             ('p_max_window_MPa', _text(self.window_p_max / 1e6)),
-            ('S0_min', _text(st.S0_min)), ('p_max_max_MPa', _text(st.p_max_max_pa / 1e6)),
+            ('S0_min', _text(st.S0_min)), ('S0_min_stamp_ns', str(st.S0_min_stamp_ns)),
+            ('p_max_max_MPa', _text(st.p_max_max_pa / 1e6)),
+            ('p_max_max_stamp_ns', str(st.p_max_max_stamp_ns)),
             ('speed_source', s.speed_source),
             ('eq60_valid', str(bool(last and last.eq60_valid))),
             ('Cr_N', _text(ratings.C_r)), ('Cr_source', ratings.C_r_source)]

@@ -47,7 +47,7 @@ class Status:
 
 
 # Values whose window extreme (largest) the aggregated /diagnostics report beside the worst status.
-WINDOW_EXTREMES = ('Max contact load (N)', 'Max contact pressure (MPa)', 'Non-contact arc (deg)',
+WINDOW_EXTREMES = ('Max contact load (N)', 'Max contact pressure (MPa)', 'Non-contact arc (rad)',
                    'Max flange load (N)', 'Solve time (ms)', 'Residual')
 
 
@@ -140,11 +140,11 @@ def row_statuses(result: SolveResult, settings, life=None) -> List[Status]:
         p = row.max_pressure
         values = [
             ('Max contact load (N)', f'{row.max_load:.0f}'),
-            ('Max contact load azimuth (deg)', f'{math.degrees(row.max_load_azimuth):.1f}'),
+            ('Max contact load azimuth (rad)', f'{row.max_load_azimuth:.4f}'),
             ('Max contact pressure (MPa)', f'{p / 1e6:.0f}'),
             ('Loaded rollers', str(row.loaded_rollers)),
             ('Non-contact rollers', ' '.join(str(j) for j in row.non_contact_rollers)),
-            ('Non-contact arc (deg)', f'{arc_deg:.1f}'),
+            ('Non-contact arc (rad)', f'{row.non_contact_arc:.4f}'),
             ('Max flange load (N)', f'{row.max_flange_load:.0f}'),
         ]
         if life is not None:

@@ -165,8 +165,8 @@ def test_outputs_equal_the_core_solve(ros, paper_model):
     row2 = values(diag.status[1])
     assert float(row2['Max contact load (N)']) == pytest.approx(expected.rows[1].max_load,
                                                                 rel=1e-4)
-    assert float(row2['Non-contact arc (deg)']) == pytest.approx(
-        math.degrees(expected.rows[1].non_contact_arc), abs=0.1)
+    assert float(row2['Non-contact arc (rad)']) == pytest.approx(
+        expected.rows[1].non_contact_arc, abs=1e-4)
     solver = values(diag.status[2])
     assert solver['Tilt source'] == 'misalignment' and solver['Converged'] == 'True'
     assert float(solver['Misalignment age (s)']) == pytest.approx(-0.005)

@@ -121,7 +121,7 @@ def _life_section(model):
     from tdirb_ros.core.life import LifeModel
     life = LifeModel(model)
     cases = _sweeps()['case (a)']
-    state, results = None, []
+    state = None
     warm, rated = [], []
     for _ in range(REPEATS):
         for case in cases:

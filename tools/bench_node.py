@@ -49,7 +49,10 @@ def run_rate(rate_hz: float, seconds: float = RUN_SECONDS) -> dict:
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                      history=HistoryPolicy.KEEP_LAST)
-    node = subprocess.Popen([sys.executable, '-m', 'tdirb_ros.node'], env=dict(os.environ),
+    # Per-wrench /diagnostics (diagnostics_period 0): the bench matches each roller_loads/outer
+    # arrival with the stamp of its diagnostics; the node's work is the same either way.
+    node = subprocess.Popen([sys.executable, '-m', 'tdirb_ros.node', '--ros-args', '-p',
+                             'diagnostics_period:=0.0'], env=dict(os.environ),
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rclpy.init()
     bench = rclpy.create_node('tdirb_bench')

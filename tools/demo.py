@@ -123,9 +123,10 @@ def main(argv=None) -> int:
                 print(f'  {time.monotonic() - start:5.1f}  {latest["fz"] / 1e3:6.1f}  '
                       f'{latest["tilt"] * 1e3:11.2f} | '
                       f'{float(r1.get("Max contact load (N)", "nan")) / 1e3:19.1f}  '
-                      f'{r1.get("Non-contact arc (deg)", "-"):>19} | '
+                      f'{math.degrees(float(r1.get("Non-contact arc (rad)", "nan"))):19.1f} | '
                       f'{float(r2.get("Max contact load (N)", "nan")) / 1e3:19.1f}  '
-                      f'{r2.get("Non-contact arc (deg)", "-"):>19} | {level}{why}', flush=True)
+                      f'{math.degrees(float(r2.get("Non-contact arc (rad)", "nan"))):19.1f} | '
+                      f'{level}{why}', flush=True)
         for _ in range(20):                      # collect the last outputs
             rclpy.spin_once(listener, timeout_sec=0.05)
     finally:

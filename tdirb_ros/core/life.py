@@ -311,6 +311,8 @@ class DamageAccumulator:
     rev_above_fatigue: float = 0.0
     S0_min: float = math.inf
     p_max_max_pa: float = 0.0
+    S0_min_stamp_ns: Optional[int] = None
+    p_max_max_stamp_ns: Optional[int] = None
     last_stamp_ns: Optional[int] = None
     last_rate: float = 0.0
     last_speed: float = 0.0
@@ -350,8 +352,10 @@ class DamageAccumulator:
             else:
                 self.unmonitored_s += dt
         if valid:
-            self.S0_min = min(self.S0_min, s0)
-            self.p_max_max_pa = max(self.p_max_max_pa, p_max_pa)
+            if s0 < self.S0_min:
+                self.S0_min, self.S0_min_stamp_ns = s0, stamp_ns
+            if p_max_pa > self.p_max_max_pa:
+                self.p_max_max_pa, self.p_max_max_stamp_ns = p_max_pa, stamp_ns
             self.last_rate, self.last_speed = damage_rate_per_s, speed
             self.last_above = above_fatigue
         self.last_valid = valid
