@@ -83,6 +83,10 @@ COLD_START_MM = 0.03
 PLAY_SECANT_STEPS = 6
 # Ring residual (scaled) below which rollers frozen at the slicing limit stay frozen.
 PERSISTENT_FREEZE_BELOW = 1e-4
+# A rough run (a start for the fast path) gives up when after ROUGH_PATIENCE iterations the
+# ring residual has not even halved: the solver then tries a better-posed start instead.
+ROUGH_PATIENCE = 12
+ROUGH_PROGRESS = 0.5
 # Relative roller tolerance of an inexact ring trial: rollers are solved to this fraction of
 # the present ring residual, never tighter than needed.
 INEXACT_ROLLERS = 1e-4
@@ -397,8 +401,9 @@ def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOpti
             iteration += 1
             w, ev, r_g, err, tight, held = ring_state(delta, w, 0.0)
             continue
-        if iteration >= opts.max_iterations:
-            status = SolveStatus.MAX_ITERATIONS
+        if iteration >= opts.max_iterations or (
+                rough and iteration >= ROUGH_PATIENCE and err > ROUGH_PROGRESS * history[0]):
+            status = SolveStatus.MAX_ITERATIONS     # (a rough start that creeps: give up)
             break
         if opts.max_time_s is not None and time.perf_counter() - t0 > opts.max_time_s:
             status = SolveStatus.TIME_LIMIT

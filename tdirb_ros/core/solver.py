@@ -54,6 +54,8 @@ COLD_HANDOFF = 1e-2
 # A bearing with play is solved without it first; the play is then opened in steps, halved on
 # a failure down to this share of the clearance (then the other strategies take over).
 MIN_PLAY_STEP = 1.0 / 64.0
+# Released tilts: the smallest share of the moment still tried in one step.
+MIN_MOMENT_STEP = 1.0 / 32.0
 # The predictor across a step of the clearance may move the ring this far (mm, rad): a play
 # step of up to 0.2 mm on each raceway moves a loaded ring by about twice that.
 PLAY_LIMITS = 20.0 * RING_STEP_LIMITS
@@ -159,6 +161,11 @@ class BearingModel:
             # 3. From cold: the nested Newton to COLD_HANDOFF, the fast Newton from there.
             out, rough_failed = self._cold_handoff(loads, free, *cold, opts, t0)
             log.add(out)
+        if rough_failed and free[3:].any() and not settled():
+            # 3b. Free tilts that defeated the cold start: solve with them held first.
+            held = self._tilts_held_first(loads, free, prescribed, opts, t0, log)
+            if held is not None:
+                out = log.add(held)
         # 4. The nested Newton to the end, from cold, then from the warm state (a warm state
         # that defeated the fast path tends to mislead the nested Newton too); each with
         # rollers frozen at the slicing limit kept frozen near convergence, then without.
@@ -198,6 +205,40 @@ class BearingModel:
             out = log.add(fast_newton(self.rollers, loads, free, out.delta, out.w, target,
                                       opts, out.evaluation))
         return out, lowest
+
+    def _tilts_held_first(self, loads, free, prescribed, opts, t0, log):
+        """
+        Solve with the free tilts held at zero, then release them, ramping their moments.
+
+        A mostly axial load with free tilts can leave the cold start's tangent nearly singular
+        in the tilts (one row lightly touching): the nested Newton then creeps. With the tilts
+        held the case is the paper's case (a) kind and robust; from there the moments go from
+        the held solution's reactions to the applied ones in steps (halved on a failure),
+        each a warm fast solve. Returns the attempt at the full load, or None.
+        """
+        held, fixed = free.copy(), prescribed.copy()
+        held[3:] = False
+        fixed[3:] = np.where(free[3:], 0.0, prescribed[3:])
+        out, _ = self._cold_handoff(loads, held, *cold_start(self.rollers, loads, held, fixed),
+                                    opts, t0)
+        log.count(out)
+        if not out.status.converged:
+            return None
+        start = loads.copy()
+        start[3:] = np.where(free[3:], -self.contact.ring_force(out.evaluation)[3:], loads[3:])
+        share, step = 0.0, 1.0
+        while share < 1.0 and step >= MIN_MOMENT_STEP:
+            if opts.max_time_s is not None and time.perf_counter() - t0 > opts.max_time_s:
+                return None
+            trial_share = min(1.0, share + step)
+            trial = fast_newton(self.rollers, start + trial_share * (loads - start), free,
+                                out.delta, out.w, out.delta, opts, out.evaluation)
+            log.count(trial)
+            if trial.status.converged:
+                out, share, step = trial, trial_share, min(2.0 * step, 1.0)
+            else:
+                step *= 0.5
+        return out if share == 1.0 else None
 
     def _open_play(self, loads, free, prescribed, target, opts, t0, log):
         """
