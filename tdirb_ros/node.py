@@ -236,24 +236,27 @@ class BearingMonitorNode(Node):
         """Publish the life status and life/summary and write the damage state file."""
         try:
             life = self.core.life
+            if self.state_file:                  # first: nothing is lost if publishing fails
+                save_state(self.state_file, life.state)
             status = life.status(self.settings.name, self.settings.hardware_id)
             stamp = life.state.last_stamp_ns or self.get_clock().now().nanoseconds
             self.pub_diag.publish(diagnostics_message(RCLPY_TYPES, [status], stamp, ''))
             self.pub_life.publish(array_message(RCLPY_TYPES, *life_summary(life.values())))
-            if self.state_file:
-                save_state(self.state_file, life.state)
         except Exception as err:        # a callback must never kill the node
             if self.context.ok():
                 self.get_logger().error(f'life publish failed: {err!r}',
                                         throttle_duration_sec=5.0)
 
     def destroy_node(self):
-        """Write the damage state (and publish the life) once more before going away."""
-        if getattr(self, 'core', None) is not None and self.state_file:
-            try:
-                save_state(self.state_file, self.core.life.state)
-            except OSError as err:
-                print(f'bearing_monitor: damage state not saved: {err}', file=sys.stderr)
+        """Publish the life and write the damage state once more before going away."""
+        if getattr(self, 'core', None) is not None:
+            if self.context.ok():       # (after a signal the context is gone: state only)
+                self._publish_life()
+            elif self.state_file:
+                try:
+                    save_state(self.state_file, self.core.life.state)
+                except OSError as err:
+                    print(f'bearing_monitor: damage state not saved: {err}', file=sys.stderr)
         return super().destroy_node()
 
     def _on_misalignment(self, msg: Vector3Stamped) -> None:

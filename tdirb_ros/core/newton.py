@@ -84,9 +84,9 @@ PLAY_SECANT_STEPS = 6
 # Ring residual (scaled) below which rollers frozen at the slicing limit stay frozen.
 PERSISTENT_FREEZE_BELOW = 1e-4
 # A rough run (a start for the fast path) gives up when after ROUGH_PATIENCE iterations the
-# ring residual has not even halved: the solver then tries a better-posed start instead.
+# ring residual has not fallen by a tenth: the solver then tries a better-posed start instead.
 ROUGH_PATIENCE = 12
-ROUGH_PROGRESS = 0.5
+ROUGH_PROGRESS = 0.9
 # Relative roller tolerance of an inexact ring trial: rollers are solved to this fraction of
 # the present ring residual, never tighter than needed.
 INEXACT_ROLLERS = 1e-4

@@ -156,11 +156,14 @@ class BearingModel:
             elif nearest is not None:
                 out = self._nested(loads, free, nearest, PERSISTENT_FREEZE_BELOW, delta, opts,
                                    t0, log)[0]
-        rough_failed = False
+        rough_failed = exhausted = False
         if not settled():
             # 3. From cold: the nested Newton to COLD_HANDOFF, the fast Newton from there.
             out, rough_failed = self._cold_handoff(loads, free, *cold, opts, t0)
             log.add(out)
+            # A rough run that used all its iterations would only be repeated from the cold
+            # start; one that gave up early for lack of progress may still get there unhurried.
+            exhausted = rough_failed and out.iterations >= opts.max_iterations
         if rough_failed and free[3:].any() and not settled():
             # 3b. Free tilts that defeated the cold start: solve with them held first.
             held = self._tilts_held_first(loads, free, prescribed, opts, t0, log)
@@ -171,7 +174,7 @@ class BearingModel:
         # rollers frozen at the slicing limit kept frozen near convergence, then without.
         # Not after an attempt ended with rollers that have no moment equilibrium at this
         # slicing (UNRESOLVED_ROLLERS): a longer search does not give them one.
-        starts = [] if rough_failed else [cold]
+        starts = [] if exhausted else [cold]
         if previous is not None:
             starts.append((delta, w))
         for start_state in starts:
@@ -206,7 +209,7 @@ class BearingModel:
                                       opts, out.evaluation))
         return out, lowest
 
-    def _tilts_held_first(self, loads, free, prescribed, opts, t0, log):
+    def _tilts_held_first(self, loads, free, prescribed, opts, t0, log, take_up_play=True):
         """
         Solve with the free tilts held at zero, then release them, ramping their moments.
 
@@ -219,8 +222,8 @@ class BearingModel:
         held, fixed = free.copy(), prescribed.copy()
         held[3:] = False
         fixed[3:] = np.where(free[3:], 0.0, prescribed[3:])
-        out, _ = self._cold_handoff(loads, held, *cold_start(self.rollers, loads, held, fixed),
-                                    opts, t0)
+        out, _ = self._cold_handoff(loads, held, *cold_start(self.rollers, loads, held, fixed,
+                                                             take_up_play), opts, t0)
         log.count(out)
         if not out.status.converged:
             return None
@@ -251,9 +254,12 @@ class BearingModel:
         """
         play = self.geometry.clearance
         with self.contact.clearance(0.0):
-            out, _ = self._cold_handoff(loads, free, *cold_start(
+            out, rough_failed = self._cold_handoff(loads, free, *cold_start(
                 self.rollers, loads, free, prescribed, take_up_play=False), opts, t0)
-        log.count(out)
+            log.count(out)
+            if rough_failed and free[3:].any():            # as strategy 3b, without play
+                out = self._tilts_held_first(loads, free, prescribed, opts, t0, log,
+                                             take_up_play=False) or out
         if not out.status.converged:
             return None, None
         opened, step = 0.0, 1.0
