@@ -27,6 +27,7 @@ A solve tries strategies in order until one converges (docs/solver.md):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from typing import Optional, Sequence
@@ -51,6 +52,9 @@ CONTINUATION_PARTS = 2
 # the rollers at the end), then hands over to the fast path: the nested Newton's own endgame
 # is where edge rollers crawl.
 COLD_HANDOFF = 1e-2
+# The whole play at once gets this many nested iterations before the play is opened in steps
+# (10 and 20 tried: the same medians, 10 the shorter tails).
+DIRECT_PLAY_ITERATIONS = 10
 # A bearing with play is solved without it first; the play is then opened in steps, halved on
 # a failure down to this share of the clearance (then the other strategies take over).
 MIN_PLAY_STEP = 1.0 / 64.0
@@ -247,10 +251,12 @@ class BearingModel:
         """
         Solve a bearing with play by solving it without, then opening the play in steps.
 
-        Without play every loaded roller touches from the start and the cold solve is robust;
-        each step of the clearance is a warm fast solve from the first-order prediction of the
-        one before, halved when it fails. Returns (the attempt at the full clearance or None,
-        and when that is None the prediction at full clearance from the widest play solved).
+        Without play every loaded roller touches from the start and the cold solve is robust.
+        From there the whole play is tried at once (the first-order prediction, then a brief
+        cold hand-off); else it is opened in steps, each a warm fast solve from the prediction
+        of the one before, halved when it fails. Returns (the attempt at the full clearance or
+        None, and when that is None the prediction at full clearance from the widest play
+        solved).
         """
         play = self.geometry.clearance
         with self.contact.clearance(0.0):
@@ -262,6 +268,14 @@ class BearingModel:
                                              take_up_play=False) or out
         if not out.status.converged:
             return None, None
+        # First the whole play at once: the exact first-order prediction, then the cold
+        # hand-off from there, briefly (it lands most cases in a few iterations); else steps.
+        delta, w = self._play_predictor(out, loads, free, play)
+        direct, _ = self._cold_handoff(loads, free, delta, w, dataclasses.replace(
+            opts, max_iterations=DIRECT_PLAY_ITERATIONS), t0)
+        log.count(direct)
+        if direct.status.converged:
+            return direct, None
         opened, step = 0.0, 1.0
         while opened < 1.0 and step >= MIN_PLAY_STEP:
             if opts.max_time_s is not None and time.perf_counter() - t0 > opts.max_time_s:
