@@ -30,31 +30,22 @@ from pathlib import Path
 import re
 import signal
 import sys
-from typing import Iterator, Optional, Sequence
+from typing import Optional, Sequence
 
 from .atomic import atomic_path
 from .bag_replay import OFFLINE_MAX_SOLVE_TIME, replay, ReplayError, terminal_progress
 from .core import (BearingModel, ConfigError, InputError, load_config, LoadCase,
                    parse_overrides, SolveResult, SolverOptions)
-from .core.checks import number_problem
-from .core.life import LifeModel, LifeResult
+from .core.life import LifeModel
 from .core.newton import FAST_ITERATIONS
 from .damage import (life_summary_files, load_state, save_state, StateFileError,
                      write_life_summary)
+from .report import format_life, format_table
 from .settings import BY_NAME, MONITOR_PARAMETERS, monitor_settings, MonitorSettings
+from .tables import (duty_cycle, DUTY_SHARES, LIFE_COLUMNS, life_row, read_cases,
+                     SUMMARY_COLUMNS, summary_row, TableError, write_duty)
 
 EXIT_OK, EXIT_NOT_CONVERGED, EXIT_BAD_INPUT = 0, 1, 2
-CASE_COLUMNS = ('fx', 'fy', 'fz', 'mx', 'my', 'tilt_x', 'tilt_y')
-OPTIONAL_COLUMNS = ('stamp',)
-# The batch summary, SI with the unit in each name (angles in rad, as in the JSON).
-DISPLACEMENT_COLUMNS = ('x_m', 'y_m', 'z_m', 'tilt_x_rad', 'tilt_y_rad')
-LOAD_COLUMNS = ('fx_n', 'fy_n', 'fz_n', 'mx_nm', 'my_nm')
-ROW_COLUMNS = ('max_load_n', 'max_load_azimuth_rad', 'max_flange_load_n', 'max_pressure_pa',
-               'loaded_rollers', 'non_contact_arc_rad')
-SUMMARY_COLUMNS = (
-    ('case', 'stamp', 'converged', 'status', 'iterations', 'evaluations', 'residual')
-    + DISPLACEMENT_COLUMNS + LOAD_COLUMNS + tuple(f'row{k}_{c}' for k in (1, 2)
-                                                  for c in ROW_COLUMNS) + ('error',))
 
 
 class UsageError(Exception):
@@ -295,7 +286,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         if args.command == 'duty':
             return _run_duty(model, args)
         return _run_batch(model, args)
-    except (UsageError, ConfigError, InputError, ReplayError) as err:
+    except (UsageError, ConfigError, InputError, ReplayError, TableError) as err:
         print(f'tdirb {args.command}: error: {err}', file=sys.stderr)
         return EXIT_BAD_INPUT
     except OSError as err:        # unreadable input, unwritable output: name the file
@@ -350,62 +341,6 @@ def _run_solve(model: BearingModel, args) -> int:
         if life is not None:
             sys.stdout.write(format_life(life))
     return EXIT_OK if result.converged else EXIT_NOT_CONVERGED
-
-
-def format_life(life: LifeResult) -> str:
-    """Readable life report: the ratings, life, static safety and where the peak is."""
-    def mrev(value):
-        return 'infinite (no load)' if math.isinf(value) else f'{value:.4g} Mrev'
-    lines = ['', f'life ({life.standard}; C_r {life.C_r_N / 1e6:.3f} MN, {life.C_r_source}):',
-             f'  L10r {mrev(life.L10r_Mrev)} (without the edge factor '
-             f'{mrev(life.L10r_no_edge_Mrev)}), L10rh {life.L10rh_h:.4g} h at '
-             f'{life.speed_rpm:g} rpm, damage rate {life.damage_rate_per_h:.4g} per hour',
-             f'  static safety S0 {life.S0:.3g} (p_max {life.p_max_pa / 1e6:.0f} MPa), '
-             f'eq. (60) {"valid" if life.eq60_valid else "outside its validity"}, '
-             f'{life.laminae_above_fatigue} laminae above the fatigue threshold']
-    for row in life.rows:
-        for name in ('inner', 'outer'):
-            rw = getattr(row, name)
-            lines.append(f'  row {row.row} {name}: p_max {rw.p_max_pa / 1e6:.0f} MPa at roller '
-                         f'{rw.roller} ({rw.azimuth_deg:.0f} deg), slice {rw.slice_index}; S0 '
-                         f'{rw.S0:.3g}; L10r {mrev(rw.L10r_Mrev)}')
-    return '\n'.join(lines) + '\n'
-
-
-def format_table(result: SolveResult) -> str:
-    """Readable text report of one solve (loads in kN, moments in kN m, pressures in MPa)."""
-    lines = []
-    state = 'converged' if result.converged else 'NOT CONVERGED'
-    lines.append(f'{state} ({result.status}) in {result.iterations} iterations, residual '
-                 f'{result.residual:.1e}, {result.solve_time * 1e3:.1f} ms')
-    d = result.displacement
-    lines.append(f'ring displacement: x {d[0] * 1e3:+.4f} mm  y {d[1] * 1e3:+.4f} mm  '
-                 f'z {d[2] * 1e3:+.4f} mm  tilt_x {d[3] * 1e3:+.4f} mrad  '
-                 f'tilt_y {d[4] * 1e3:+.4f} mrad')
-    f = result.load
-    tags = ['(reaction)' if c else '' for c in result.controlled]
-    lines.append(f'load: Fx {f[0] / 1e3:.2f} kN{tags[0]}  Fy {f[1] / 1e3:.2f} kN{tags[1]}  '
-                 f'Fz {f[2] / 1e3:.2f} kN{tags[2]}  Mx {f[3] / 1e3:.2f} kN m{tags[3]}  '
-                 f'My {f[4] / 1e3:.2f} kN m{tags[4]}')
-    for r in result.rows:
-        lines.append(
-            f'row {r.row}: max load {r.max_load / 1e3:.2f} kN at '
-            f'{math.degrees(r.max_load_azimuth):.1f} deg, max flange {r.max_flange_load / 1e3:.3f}'
-            f' kN, max pressure {r.max_pressure / 1e6:.0f} MPa, {r.loaded_rollers} rollers '
-            f'loaded, non-contact arc {math.degrees(r.non_contact_arc):.0f} deg')
-    lines.append('')
-    lines.append('  j  azimuth |  row 1: Q_i     Q_o    Q_f   p_max |  row 2: Q_i     Q_o    Q_f'
-                 '   p_max')
-    lines.append('       [deg] |         [kN]    [kN]   [kN]  [MPa] |         [kN]    [kN]   [kN]'
-                 '  [MPa]')
-    for j, psi in enumerate(result.azimuth):
-        cells = []
-        for i in range(2):
-            cells.append(f'{result.inner[i, j] / 1e3:8.2f} {result.outer[i, j] / 1e3:7.2f} '
-                         f'{result.flange[i, j] / 1e3:6.3f} '
-                         f'{result.max_pressure[i, j] / 1e6:6.0f}')
-        lines.append(f'{j:3d} {math.degrees(psi):8.1f} |  {cells[0]} |  {cells[1]}')
-    return '\n'.join(lines) + '\n'
 
 
 # --------------------------------------------------------------------------- replay, play, plot
@@ -487,113 +422,6 @@ def _case_title(args) -> str:
 
 
 # --------------------------------------------------------------------------- batch
-class _Case:
-    __slots__ = ('index', 'line', 'stamp', 'case', 'error', 'row')
-
-    def __init__(self, index, line, stamp=None, case=None, error=None, row=None):
-        self.index, self.line, self.stamp, self.case, self.error = index, line, stamp, case, error
-        self.row = row or {}
-
-
-def read_cases(path: Path, keep_going: bool, extra=()) -> Iterator[_Case]:
-    """
-    Yield the cases of a batch CSV, one per data row, with its file line number.
-
-    Raises :class:`UsageError` (``file:line: ...``) on a bad row unless ``keep_going``, in
-    which case the row is yielded with ``error`` set.
-    """
-    try:
-        handle = open(path, newline='', encoding='utf-8-sig')    # an Excel BOM is no column
-    except OSError as err:
-        raise UsageError(f'cannot read {path}: {err.strerror}') from err
-    try:
-        with handle:
-            yield from _cases(path, handle, keep_going, tuple(extra))
-    except UnicodeDecodeError as err:
-        raise UsageError(f'{path}: not UTF-8 text (byte {err.start} of the file); save it as '
-                         'UTF-8 CSV') from err
-
-
-def _cases(path, handle, keep_going, extra=()):
-    """Yield the cases of an open CSV (see :func:`read_cases`)."""
-    reader = csv.DictReader(handle)
-    if reader.fieldnames is None:
-        raise UsageError(f'{path}: empty file (expected a header with '
-                         f'{", ".join(CASE_COLUMNS)})')
-    header = [h.strip() for h in reader.fieldnames]
-    allowed = CASE_COLUMNS + OPTIONAL_COLUMNS + extra
-    unknown = [h for h in header if h not in allowed]
-    if unknown:
-        raise UsageError(f'{path}:1: unknown column {unknown[0]!r} (allowed: '
-                         f'{", ".join(allowed)})')
-    reader.fieldnames = header
-    for index, row in enumerate(reader):
-        line = reader.line_num
-        try:
-            yield _Case(index, line, row.get('stamp'), _parse_row(row),
-                        row={k: row.get(k) for k in extra})
-        except (ValueError, InputError) as err:
-            message = f'{path}:{line}: {err}'
-            if not keep_going:
-                raise UsageError(message) from err
-            yield _Case(index, line, row.get('stamp'), error=message)
-
-
-def _parse_row(row) -> LoadCase:
-    values = {}
-    if None in row:
-        raise ValueError('more cells than header columns')
-    for name in CASE_COLUMNS:
-        text = (row.get(name) or '').strip()
-        if text == '':
-            if name.startswith('tilt') or name not in row:
-                values[name] = None if name.startswith('tilt') else 0.0
-                continue
-            raise ValueError(f'empty {name} cell (write 0 for no load)')
-        try:
-            value = float(text)
-        except ValueError:
-            raise ValueError(f'{name} is not a number: {text!r}') from None
-        if not math.isfinite(value):
-            raise ValueError(f'{name} is not finite: {text!r}')
-        values[name] = value
-    return LoadCase.from_components(**values)
-
-
-LIFE_COLUMNS = ('L10r_mrev', 'L10r_no_edge_mrev', 'L10rh_h', 'damage_rate_per_h', 'S0',
-                'p_max_pa', 'eq60_valid')
-
-
-def life_row(life: LifeResult) -> dict:
-    """Return the batch CSV's life columns of one case ('inf' for an infinite life)."""
-    values = (life.L10r_Mrev, life.L10r_no_edge_Mrev, life.L10rh_h, life.damage_rate_per_h,
-              life.S0, life.p_max_pa, life.eq60_valid)
-    return {k: (v if isinstance(v, bool) else repr(float(v))) for k, v in zip(LIFE_COLUMNS,
-                                                                              values)}
-
-
-def summary_row(index: int, stamp, result: Optional[SolveResult], error: str = '') -> dict:
-    """One CSV summary row (SI) for a solved case, or an error record."""
-    row = dict.fromkeys(SUMMARY_COLUMNS, '')
-    row.update(case=index, stamp=stamp or '', error=error)
-    if result is None:
-        row.update(converged=False, status='input_error')
-        return row
-    row.update(converged=result.converged, status=str(result.status),
-               iterations=result.iterations, evaluations=f'{result.evaluations:.2f}',
-               residual=f'{result.residual:.3e}')
-    for k, v in zip(DISPLACEMENT_COLUMNS, result.displacement):
-        row[k] = repr(float(v))
-    for k, v in zip(LOAD_COLUMNS, result.load):
-        row[k] = repr(float(v))
-    for r in result.rows:
-        values = (r.max_load, r.max_load_azimuth, r.max_flange_load, r.max_pressure,
-                  r.loaded_rollers, r.non_contact_arc)
-        for column, value in zip(ROW_COLUMNS, values):
-            row[f'row{r.row}_{column}'] = value if isinstance(value, int) else repr(value)
-    return row
-
-
 def _progress(done: int, stream=sys.stderr) -> None:
     stream.write(f'\rtdirb batch: {done} cases solved')
     stream.flush()
@@ -666,66 +494,6 @@ def _run_batch(model: BearingModel, args) -> int:
 
 
 # --------------------------------------------------------------------------- duty
-DUTY_SHARES = ('time_share', 'hours', 'revolutions', 'rpm')
-DUTY_COLUMNS = ('case', 'stamp', 'converged', 'status', 'share_of_revolutions', 'rpm',
-                'L10r_Mrev', 'L10r_no_edge_Mrev', 'S0', 'p_max_pa', 'damage_share')
-
-
-def duty_cycle(model: BearingModel, cases, speed_rpm: float, options) -> dict:
-    """
-    Rate a duty cycle: each case a state held for a share, combined by Miner's rule.
-
-    Shares come as revolutions, or as hours or a time share at a speed (``rpm`` column, or
-    ``speed_rpm``). 1 / L10r = sum u_i / L10r_i over the shares of revolutions u_i; the
-    damage share of a case is u_i / L10r_i over that sum. Returns the cases and the totals.
-    """
-    life = LifeModel(model)
-    rows, state = [], None
-    for item in cases:
-        extras = {k: (v or '').strip() for k, v in item.row.items()}
-        given = [k for k in ('time_share', 'hours', 'revolutions') if extras.get(k)]
-        if len(given) != 1:
-            raise UsageError(f'line {item.line}: give exactly one of time_share, hours, '
-                             f'revolutions (found {", ".join(given) or "none"})')
-        try:
-            amount = float(extras[given[0]])
-            rpm = float(extras['rpm']) if extras.get('rpm') else speed_rpm
-        except ValueError as err:
-            raise UsageError(f'line {item.line}: {err}') from err
-        for name, value in ((given[0], amount), ('rpm', rpm)):
-            problem = number_problem(name, value, '', 0.0, 1e12)
-            if problem:
-                raise UsageError(f'line {item.line}: {problem}')
-        result = model.solve(item.case, start=state, options=options)
-        state = result.state if result.converged else None
-        # Time in minutes (hours) or in the time-share unit; revolutions follow at rpm.
-        minutes = {'hours': 60.0 * amount, 'time_share': amount}.get(given[0])
-        revolutions = amount if minutes is None else minutes * rpm
-        rows.append({'item': item, 'result': result, 'life': life.evaluate(result, rpm),
-                     'revolutions': revolutions, 'rpm': rpm, 'minutes': minutes,
-                     'kind': given[0]})
-    if len({r['kind'] for r in rows}) > 1:
-        raise UsageError('give the shares of one kind in every row (time_share, hours or '
-                         'revolutions), not a mix')
-    total_rev = sum(r['revolutions'] for r in rows)
-    if not rows or total_rev <= 0.0:
-        raise UsageError('the duty cycle has no revolutions')
-    rate = 0.0
-    for r in rows:
-        r['share'] = r['revolutions'] / total_rev
-        r['damage'] = 0.0 if math.isinf(r['life'].L10r_Mrev) else \
-            r['share'] / r['life'].L10r_Mrev
-        rate += r['damage']
-    for r in rows:
-        r['damage_share'] = r['damage'] / rate if rate > 0.0 else 0.0
-    l10r = math.inf if rate == 0.0 else 1.0 / rate
-    timed = rows[0]['minutes'] is not None
-    mean_rpm = total_rev / sum(r['minutes'] for r in rows) if timed else None
-    l10rh = None if not mean_rpm or math.isinf(l10r) else 1e6 * l10r / (60.0 * mean_rpm)
-    return {'cases': rows, 'L10r_Mrev': l10r, 'L10rh_h': l10rh, 'mean_rpm': mean_rpm,
-            'C_r_N': life.ratings.C_r, 'C_r_source': life.ratings.C_r_source}
-
-
 def _run_duty(model: BearingModel, args) -> int:
     duty = duty_cycle(model, read_cases(args.cases, keep_going=False, extra=DUTY_SHARES),
                       args.speed_rpm, _solver_options(args))
@@ -752,28 +520,8 @@ def _run_duty(model: BearingModel, args) -> int:
     print(f'duty cycle (Miner): L10r {total["L10r_Mrev"]:.4g} Mrev, L10rh {hours}; '
           f'C_r {total["C_r_N"] / 1e6:.3f} MN ({total["C_r_source"]})')
     if args.output is not None:
-        _write_duty(args.output, records, total, args.overwrite)
+        write_duty(args.output, records, total, args.overwrite)
     return EXIT_OK if all(r['converged'] for r in records) else EXIT_NOT_CONVERGED
-
-
-def _write_duty(path: Path, records, total, overwrite: bool) -> None:
-    suffix = path.suffix.lower()
-    if suffix not in ('.csv', '.json'):
-        raise UsageError(f'duty output must end in .csv or .json, not {path.name!r}')
-    if path.exists() and not overwrite:
-        raise UsageError(f'output {path} exists (use --overwrite to replace it)')
-    with atomic_path(path) as tmp, open(tmp, 'w', newline='') as out:
-        if suffix == '.json':
-            clean = [{k: (None if isinstance(v, float) and math.isinf(v) else v)
-                      for k, v in rec.items()} for rec in records]
-            json.dump({'cases': clean, **{k: (None if isinstance(v, float) and math.isinf(v)
-                                              else v) for k, v in total.items()}}, out, indent=1)
-        else:
-            writer = csv.DictWriter(out, DUTY_COLUMNS)
-            writer.writeheader()
-            writer.writerows(records)
-        out.flush()
-        os.fsync(out.fileno())
 
 
 if __name__ == '__main__':  # pragma: no cover
