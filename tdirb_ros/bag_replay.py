@@ -23,6 +23,8 @@ target and renamed into place only when the whole input was read.
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+import csv
 import dataclasses
 from dataclasses import dataclass
 import os
@@ -41,6 +43,7 @@ import yaml
 
 from . import __version__
 from .core import BearingModel
+from .health import LEVEL_NAMES
 from .messages import misalignment_sample, speed_sample, wrench_sample, WrenchSample
 from .monitor import MonitorCore
 from .outputs import (array_message, ARRAY_TOPICS, diagnostics_message, DIAGNOSTICS_TOPIC,
@@ -48,6 +51,7 @@ from .outputs import (array_message, ARRAY_TOPICS, diagnostics_message, DIAGNOST
                       SCALARS_TOPIC)
 from .pairing import Pairer
 from .settings import MonitorSettings
+from .tables import STREAM_COLUMNS, stream_row
 
 WRENCH_TYPE = 'geometry_msgs/msg/WrenchStamped'
 MISALIGNMENT_TYPE = 'geometry_msgs/msg/Vector3Stamped'
@@ -111,10 +115,12 @@ def replay(input_bag: Path, output_bag: Path, model: BearingModel,
            misalignment_topic: str = '/shaft/misalignment', namespace: str = '',
            storage: str = 'mcap', overwrite: bool = False, partial: bool = False,
            progress: Optional[Callable[[int], None]] = None, speed_topic: str = '/shaft/speed',
-           damage_state=None, life_period_s: float = 60.0) -> ReplaySummary:
+           damage_state=None, life_period_s: float = 60.0,
+           table: Optional[Path] = None) -> ReplaySummary:
     """
     Replay ``input_bag`` through the monitor and write ``output_bag``.
 
+    With ``table`` (a .csv path), also write one tidy row per wrench (tables.STREAM_COLUMNS).
     Raises :class:`ReplayError` with a one-line reason; then no output exists under the
     target name (with ``partial``, what was solved is kept as ``<output>.partial``).
     """
@@ -131,6 +137,12 @@ def replay(input_bag: Path, output_bag: Path, model: BearingModel,
     if not input_bag.exists():
         raise ReplayError(f'input bag {input_bag} does not exist')
     check_target(input_bag, output_bag, overwrite)
+    if table is not None:
+        table = Path(table)
+        if table.suffix.lower() != '.csv':
+            raise ReplayError(f'--table must end in .csv, not {table.name!r}')
+        if table.exists() and not overwrite:
+            raise ReplayError(f'table {table} exists (use --overwrite to replace it)')
     if partial:
         check_target(input_bag, partial_path(output_bag), overwrite=True)
     if not output_bag.parent.resolve().is_dir():
@@ -151,15 +163,20 @@ def replay(input_bag: Path, output_bag: Path, model: BearingModel,
     shutil.rmtree(tmp_parent, ignore_errors=True)
     tmp_parent.mkdir()
     tmp = tmp_parent / output_bag.name
+    # The table's temporary sits beside the table, so that the final rename stays on one
+    # file system; it is removed on every path that raises.
+    table_tmp = table.with_name(f'.{table.name}.{os.getpid()}.partial') if table else None
     try:
         _check_topics(reader, input_bag, wrench_topic, misalignment_topic)
-        with Writer(tmp, version=9, storage_plugin=STORAGES[storage]) as writer:
+        with Writer(tmp, version=9, storage_plugin=STORAGES[storage]) as writer, \
+                _table_sink(table_tmp, namespace) as sink:
             read_error = _run(reader, writer, model, settings, summary, wrench_topic,
                               misalignment_topic, namespace, progress, speed_topic,
-                              damage_state, life_period_s)
+                              damage_state, life_period_s, sink)
     except BaseException as err:
         reader.close()
         shutil.rmtree(tmp_parent, ignore_errors=True)
+        _discard(table_tmp)
         if isinstance(err, (ReplayError, KeyboardInterrupt)):
             raise
         raise ReplayError(f'{output_bag}: cannot write: {type(err).__name__}: {err}') from err
@@ -174,13 +191,40 @@ def replay(input_bag: Path, output_bag: Path, model: BearingModel,
             os.replace(tmp, target)
             kept = f'; kept what was solved as {target}'
         shutil.rmtree(tmp_parent, ignore_errors=True)
+        _discard(table_tmp)
         raise ReplayError(f'{input_bag}: unreadable after {summary.read} wrench messages '
                           f'({type(read_error).__name__}: {read_error}){kept}')
     reader.close()
+    if table is not None:
+        os.replace(table_tmp, table)
     _move_into_place(tmp, output_bag)
     shutil.rmtree(tmp_parent, ignore_errors=True)
     summary.elapsed = time.perf_counter() - t0
     return summary
+
+
+def _discard(path: Optional[Path]) -> None:
+    if path is not None:
+        path.unlink(missing_ok=True)
+
+
+@contextmanager
+def _table_sink(path: Optional[Path], namespace: str):
+    """Yield a function that writes one STREAM_COLUMNS row per outcome into ``path``."""
+    if path is None:
+        yield None
+        return
+    with open(path, 'w', newline='', encoding='utf-8') as out:
+        writer = csv.DictWriter(out, STREAM_COLUMNS)
+        writer.writeheader()
+
+        def sink(outcome):
+            worst = max(outcome.statuses, key=lambda status: status.level)
+            writer.writerow(stream_row(outcome, namespace, LEVEL_NAMES[worst.level],
+                                       worst.message))
+        yield sink
+        out.flush()
+        os.fsync(out.fileno())
 
 
 def partial_path(output_bag: Path) -> Path:
@@ -237,7 +281,7 @@ def _check_topics(reader, input_bag, wrench_topic, misalignment_topic):
 
 def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_topic,
          namespace, progress, speed_topic='/shaft/speed', damage_state=None,
-         life_period_s=60.0):
+         life_period_s=60.0, sink=None):
     """Copy and solve; return None, or the exception that stopped the reading of the bag."""
     copies = {}
     writer.set_custom_data(MARK_KEY, __version__)
@@ -285,6 +329,8 @@ def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_to
             message = diagnostics_message(ROSBAGS_TYPES, outcome.statuses,
                                           wrench.stamp_ns, wrench.frame_id)
             writer.write(diag, t_log, TYPESTORE.serialize_cdr(message, DIAGNOSTICS_TYPE))
+            if sink is not None:
+                sink(outcome)
             summary.last_log = (t_log, wrench.stamp_ns)
             if next_life[0] is None:
                 next_life[0] = wrench.stamp_ns + int(life_period_s * 1e9)

@@ -183,6 +183,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help='continue the damage of an earlier replay (its --damage-state-out)')
     replay.add_argument('--damage-state-out', type=Path, metavar='OUT.json',
                         help='write the final damage state (to continue with the next bag)')
+    replay.add_argument('--table', type=Path, metavar='FILE.csv',
+                        help='also write one tidy row per wrench: stamp, inputs, per-row '
+                             'results, life, damage, status, level (SI, angles in rad)')
     replay.add_argument('--life-period', type=_finite_float, default=60.0, metavar='S',
                         help='life status and life/summary every S seconds of bag time '
                              '(default %(default)s; also at the end)')
@@ -372,7 +375,7 @@ def _run_replay(model: BearingModel, args) -> int:
                      misalignment_topic=args.misalignment_topic, namespace=args.namespace,
                      storage=args.storage, overwrite=args.overwrite, partial=args.partial,
                      progress=progress, speed_topic=args.speed_topic, damage_state=state,
-                     life_period_s=args.life_period)
+                     life_period_s=args.life_period, table=args.table)
     if progress:
         sys.stderr.write('\n')
     life = summary.life

@@ -113,7 +113,8 @@ class MonitorCore:
             self.state = None
             self.life.update(wrench.stamp_ns, None)
             return Outcome(wrench, None, self.hold.apply(input_error_statuses(
-                str(err), self.counts(), s), wrench.stamp_ns, s.level_hold_s), 'none', age)
+                str(err), self.counts(), s), wrench.stamp_ns, s.level_hold_s), 'none', age,
+                damage=self.life.state.damage)
         result = self.model.solve(case, start=self.state, options=SolverOptions(
             max_iterations=s.max_iterations, max_time_s=s.max_solve_time))
         source = 'misalignment' if use_tilts else 'wrench'

@@ -22,6 +22,7 @@ Used by ``tdirb batch`` and ``tdirb duty``; a bad file or row raises :class:`Tab
 from __future__ import annotations
 
 import csv
+from datetime import datetime, timezone
 import json
 import math
 import os
@@ -150,11 +151,57 @@ def summary_row(index: int, stamp, result: Optional[SolveResult], error: str = '
         row[k] = repr(float(v))
     for k, v in zip(LOAD_COLUMNS, result.load):
         row[k] = repr(float(v))
+    row.update(_row_values(result))
+    return row
+
+
+def _row_values(result: SolveResult) -> dict:
+    out = {}
     for r in result.rows:
         values = (r.max_load, r.max_load_azimuth, r.max_flange_load, r.max_pressure,
                   r.loaded_rollers, r.non_contact_arc)
         for column, value in zip(ROW_COLUMNS, values):
-            row[f'row{r.row}_{column}'] = value if isinstance(value, int) else repr(value)
+            out[f'row{r.row}_{column}'] = value if isinstance(value, int) else repr(value)
+    return out
+
+
+# One tidy row per wrench of a replayed stream (SI, angles in rad like every machine value).
+STREAM_COLUMNS = (
+    ('stamp_s', 'time_utc', 'namespace', 'frame_id') + LOAD_COLUMNS
+    + ('tilt_source', 'tilt_x_rad', 'tilt_y_rad', 'converged', 'status', 'level')
+    + tuple(f'row{k}_{c}' for k in (1, 2) for c in ROW_COLUMNS) + LIFE_COLUMNS
+    + ('damage_cumulative', 'error'))
+
+
+def stream_row(outcome, namespace: str, level: str, message: str) -> dict:
+    """
+    One STREAM_COLUMNS row for a monitor outcome (see monitor.Outcome).
+
+    ``level`` and ``message`` are those of the wrench's worst diagnostic status; the message
+    goes into ``error`` when the wrench has no converged result.
+    """
+    wrench, result = outcome.wrench, outcome.result
+    row = dict.fromkeys(STREAM_COLUMNS, '')
+    seconds, nanoseconds = divmod(wrench.stamp_ns, 1_000_000_000)
+    # Stamp written exactly: a float of epoch seconds rounds to about 0.1 µs.
+    row.update(stamp_s=f'{seconds}.{nanoseconds:09d}',
+               time_utc=datetime.fromtimestamp(seconds, timezone.utc).replace(
+                   microsecond=nanoseconds // 1000).isoformat(),
+               namespace=namespace, frame_id=wrench.frame_id,
+               tilt_source=outcome.tilt_source, level=level, converged=False,
+               damage_cumulative=repr(float(outcome.damage)))
+    if not wrench.error:
+        row.update({k: repr(float(v)) for k, v in zip(LOAD_COLUMNS, wrench.loads)})
+    if result is None:
+        row.update(status='input_error', error=message)
+        return row
+    row.update(converged=result.converged, status=str(result.status),
+               tilt_x_rad=repr(float(result.displacement[3])),
+               tilt_y_rad=repr(float(result.displacement[4])), **_row_values(result))
+    if outcome.life is not None:
+        row.update(life_row(outcome.life))
+    if not result.converged:
+        row['error'] = message
     return row
 
 

@@ -15,6 +15,8 @@
 """Offline replay: bags written in tmp_path, replayed, and read back with rosbags."""
 
 import collections
+import csv
+from decimal import Decimal
 import json
 import math
 import os
@@ -29,6 +31,7 @@ from tdirb_ros import bag_replay
 from tdirb_ros.bag_replay import replay, ReplayError, TYPESTORE
 from tdirb_ros.cli import main
 from tdirb_ros.core import LoadCase
+from tdirb_ros.outputs import ROW_SCALARS, SCALARS
 from tdirb_ros.settings import MonitorSettings
 from tools.bagtools import (misalignment_msg, MISALIGNMENT_OFFSET_NS, Sample, START_NS,
                             TRANSPORT_DELAY_NS, write_bag)
@@ -295,7 +298,8 @@ def test_cli_replay_summary_and_exit_codes(tmp_path, capsys):
     bag = tmp_path / 'in'
     write_bag(bag, _samples(3))
     out = tmp_path / 'out'
-    assert main(['replay', str(bag), '-o', str(out)]) == 0
+    assert main(['replay', str(bag), '-o', str(out), '--table', str(tmp_path / 't.csv')]) == 0
+    assert len((tmp_path / 't.csv').read_text().splitlines()) == 1 + 3
     err = capsys.readouterr().err
     assert '3 wrenches read, 3 solved, 0 failed' in err and 'messages/s' in err
     assert main(['replay', str(bag), '-o', str(out)]) == 2
@@ -353,3 +357,62 @@ def test_a_damage_state_of_another_bearing_or_corrupt_is_refused(tmp_path, capsy
     assert main(['replay', str(tmp_path / 'in'), '-o', str(tmp_path / 'o3'),
                  '--damage-state', str(tmp_path / 'bad.json')]) == 2
     assert 'not a damage state' in capsys.readouterr().err
+
+
+def test_table_has_one_row_per_wrench_as_in_the_output_bag(tmp_path, paper_model):
+    bag = tmp_path / 'in'
+    samples = _samples(6)
+    samples[2] = Sample(samples[2].stamp_ns, (math.inf,) + samples[2].wrench[1:],
+                        samples[2].tilt)
+    write_bag(bag, samples)
+    out, table = tmp_path / 'out', tmp_path / 'wrenches.csv'
+    summary = replay(bag, out, paper_model, namespace='wt07', table=table)
+    with open(table, newline='') as handle:
+        rows = list(csv.DictReader(handle))
+    assert [int(Decimal(r['stamp_s']) * 10**9) for r in rows] == \
+        [s.stamp_ns for s in samples]
+    assert {r['namespace'] for r in rows} == {'wt07'}
+    bad = rows[2]
+    assert (bad['status'], bad['level'], bad['converged']) == ('input_error', 'ERROR', 'False')
+    assert 'wrench.force.x is not finite' in bad['error'] and bad['row1_max_load_n'] == ''
+    scalars = [m for _, m in _read(out)['/wt07/bearing_monitor/scalars']]
+    solved = [r for r in rows if r['status'] != 'input_error']
+    assert len(solved) == len(scalars) == summary.solved == 5
+    for row, msg in zip(solved, scalars):
+        values = dict(zip(SCALARS, msg.data))
+        for name in ROW_SCALARS:
+            for k in (1, 2):
+                assert float(row[f'row{k}_{name}']) == values[f'row{k}_{name}']
+        assert float(row['S0']) == values['S0']
+        assert float(row['damage_cumulative']) == values['damage']
+        assert row['tilt_source'] == 'misalignment' and row['error'] == ''
+    # The level is the published one: the ERROR is held for level_hold_s (2 s > the bag).
+    assert [r['level'] in ('OK', 'WARN') for r in rows] == [True, True] + [False] * 4
+    # Each wrench adds damage; the error row carries the stream's damage so far.
+    damage = [float(r['damage_cumulative']) for r in rows]
+    assert damage == sorted(damage) and damage[2] == damage[1]
+    assert damage[-1] == summary.life.state.damage
+
+
+def test_table_is_not_left_behind_by_a_failed_replay(tmp_path, paper_model, monkeypatch):
+    bag = tmp_path / 'in'
+    write_bag(bag, _samples(10))
+    original = Reader.messages
+
+    def failing(self, *args, **kwargs):
+        for k, item in enumerate(original(self, *args, **kwargs)):
+            if k == 9:
+                raise OverflowError('simulated damage')
+            yield item
+    monkeypatch.setattr(Reader, 'messages', failing)
+    table = tmp_path / 'wrenches.csv'
+    with pytest.raises(ReplayError, match='unreadable'):
+        replay(bag, tmp_path / 'out', paper_model, table=table)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['in']
+    monkeypatch.undo()
+    table.write_text('kept\n')
+    with pytest.raises(ReplayError, match='exists'):
+        replay(bag, tmp_path / 'out', paper_model, table=table)
+    with pytest.raises(ReplayError, match='must end in .csv'):
+        replay(bag, tmp_path / 'out', paper_model, table=tmp_path / 'w.parquet')
+    assert table.read_text() == 'kept\n' and not (tmp_path / 'out').exists()
