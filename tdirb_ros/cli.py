@@ -164,9 +164,20 @@ def build_parser() -> argparse.ArgumentParser:
         description='Read INPUT_BAG (mcap or sqlite3) with rosbags (no ROS needed), solve the '
                     'bearing for every wrench and write OUTPUT_BAG: the input topics unchanged '
                     "plus the live node's outputs (roller_loads/inner|outer|flange, "
-                    'contact_pressure, /diagnostics). The output appears only when complete.')
-    replay.add_argument('input', type=Path, metavar='INPUT_BAG')
-    replay.add_argument('-o', '--output', type=Path, required=True, metavar='OUTPUT_BAG')
+                    'contact_pressure, /diagnostics). The output appears only when complete. '
+                    'With several INPUT_BAGs (or --workers), -o is a directory: one output '
+                    'per input, the bags of one input directory (one turbine) in start-time '
+                    'order with the damage handed on, turbines in parallel; a re-run skips '
+                    'bags whose outputs are complete.')
+    replay.add_argument('input', type=Path, nargs='+', metavar='INPUT_BAG')
+    replay.add_argument('-o', '--output', type=Path, required=True,
+                        metavar='OUTPUT_BAG|OUTDIR')
+    replay.add_argument('--workers', type=int, metavar='N',
+                        help='worker processes for several bags (default: the cores, '
+                             f'{os.cpu_count()} here)')
+    replay.add_argument('--tables', action='store_true',
+                        help='with several bags: write OUTDIR/<bag>_wrenches.csv for each '
+                             '(the --table layout)')
     replay.add_argument('--wrench-topic', default='/shaft/wrench',
                         help='geometry_msgs/WrenchStamped topic (default %(default)s)')
     replay.add_argument('--misalignment-topic', default='/shaft/misalignment',
@@ -348,6 +359,11 @@ def _run_solve(model: BearingModel, args) -> int:
 
 # --------------------------------------------------------------------------- replay, play, plot
 def _run_replay(model: BearingModel, args) -> int:
+    if len(args.input) > 1 or args.workers is not None:
+        return _run_fleet(model, args)
+    if args.tables:
+        raise UsageError('--tables is for several bags; for one bag use --table FILE.csv')
+    args.input = args.input[0]
     settings = _monitor_settings(args)
     progress = None
     if sys.stderr.isatty():
@@ -386,6 +402,42 @@ def _run_replay(model: BearingModel, args) -> int:
           f'over {life.state.revolutions:.0f} revolutions (summary {life_files[0].name})',
           file=sys.stderr)
     return EXIT_OK if summary.failed == 0 else EXIT_NOT_CONVERGED
+
+
+def _run_fleet(model: BearingModel, args) -> int:
+    from .fleet import plan, replay_fleet
+    for option in ('damage_state', 'damage_state_out', 'table'):
+        if getattr(args, option) is not None:
+            flag = '--' + option.replace('_', '-')
+            raise UsageError(f'{flag} is for one bag; with several bags each output gets '
+                             'its damage state and (with --tables) its table beside it')
+    if args.partial:
+        raise UsageError('--partial is for one bag')
+    workers = os.cpu_count() or 1 if args.workers is None else args.workers
+    if workers < 1:
+        raise UsageError(f'--workers must be at least 1, not {workers}')
+    missing = [str(bag) for bag in args.input if not bag.exists()]
+    if missing:
+        raise UsageError(f'input bag {missing[0]} does not exist')
+    if args.output.exists() and not args.output.is_dir():
+        raise UsageError(f'-o {args.output} is a file; with several bags it is a directory')
+    args.output.mkdir(parents=True, exist_ok=True)
+    settings = _monitor_settings(args)
+    options = {'wrench_topic': args.wrench_topic, 'misalignment_topic': args.misalignment_topic,
+               'namespace': args.namespace, 'storage': args.storage,
+               'speed_topic': args.speed_topic, 'life_period_s': args.life_period}
+
+    def show(report):
+        print(f'tdirb replay: {report.outcome} {report.bag}: {report.text}', file=sys.stderr)
+    reports = replay_fleet(plan(list(args.input), args.output), model, settings,
+                           workers=workers, overwrite=args.overwrite, tables=args.tables,
+                           options=options, report=show)
+    counts = {k: sum(r.outcome == k for r in reports) for k in ('done', 'skipped', 'failed')}
+    print(f'tdirb replay: {len(reports)} bags: {counts["done"]} done, {counts["skipped"]} '
+          f'skipped (complete), {counts["failed"]} failed -> {args.output}', file=sys.stderr)
+    if counts['failed']:
+        return EXIT_BAD_INPUT
+    return EXIT_NOT_CONVERGED if any(r.wrenches_failed for r in reports) else EXIT_OK
 
 
 def _run_play(args) -> int:

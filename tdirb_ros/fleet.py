@@ -1,0 +1,183 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Many bags on many cores: ``tdirb replay BAG [BAG ...] -o OUTDIR --workers N``.
+
+The bags of one turbine (one input directory) are replayed one after another in the order of
+their start times, the damage state handed from each to the next; different turbines run in
+parallel worker processes. Each output is complete or absent (as in a single replay); a bag
+whose output, life summary and damage state all exist is skipped on a re-run, its damage state
+continuing the chain.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import as_completed, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+import math
+import multiprocessing
+from pathlib import Path
+import signal
+from typing import Callable, Dict, List, Optional
+
+from rosbags.rosbag2 import Reader
+
+from .bag_replay import replay, ReplayError, written_by_replay
+from .damage import life_summary_files, load_state, save_state, StateFileError, \
+    write_life_summary
+
+
+@dataclass(frozen=True)
+class BagJob:
+    """One input bag and where its outputs go."""
+
+    bag: Path
+    output: Path
+    turbine: str                      # the input's directory: bags of one turbine share it
+
+    @property
+    def state_file(self) -> Path:
+        """Return where the damage state after this bag goes (the next bag starts from it)."""
+        return self.output.with_name(self.output.name + '_damage.json')
+
+    @property
+    def table(self) -> Path:
+        """Return where the bag's one-row-per-wrench CSV goes (with ``tables``)."""
+        return self.output.with_name(self.output.name + '_wrenches.csv')
+
+    def complete(self, tables: bool) -> bool:
+        """Whether every output of this bag exists (the damage state is written last)."""
+        return (written_by_replay(self.output) and self.state_file.exists()
+                and all(p.exists() for p in life_summary_files(self.output))
+                and (not tables or self.table.exists()))
+
+
+@dataclass
+class BagReport:
+    """What happened to one bag: ``done``, ``skipped`` (complete already) or ``failed``."""
+
+    bag: Path
+    outcome: str
+    text: str
+    wrenches_failed: int = 0
+
+
+def plan(inputs: List[Path], outdir: Path) -> List[List[BagJob]]:
+    """Group the bags by turbine, each group in start-time order; refuse clashing names."""
+    seen: Dict[str, Path] = {}
+    for bag in inputs:
+        if bag.name in seen:
+            raise ReplayError(f'two input bags named {bag.name!r} ({seen[bag.name]} and {bag}): '
+                              'their outputs would clash in one OUTDIR')
+        seen[bag.name] = bag
+    groups: Dict[str, List[BagJob]] = {}
+    for bag in inputs:
+        turbine = str(bag.resolve().parent)
+        groups.setdefault(turbine, []).append(BagJob(bag, outdir / bag.name, turbine))
+    return [sorted(jobs, key=lambda job: (_start_ns(job.bag), job.bag.name))
+            for jobs in groups.values()]
+
+
+def _start_ns(bag: Path) -> float:
+    try:
+        with Reader(bag) as reader:
+            return reader.start_time
+    except Exception:            # unreadable: sorted last; its replay reports why
+        return math.inf
+
+
+def replay_group(jobs: List[BagJob], model, settings, overwrite: bool, tables: bool,
+                 options: dict) -> List[BagReport]:
+    """Replay one turbine's bags in order, handing on the damage state; never raises."""
+    reports, state = [], None
+    for job in jobs:
+        if not overwrite and job.complete(tables):
+            try:
+                state, _ = load_state(job.state_file, model, settings)
+            except StateFileError as err:
+                reports.append(BagReport(job.bag, 'failed', str(err)))
+                continue
+            reports.append(BagReport(job.bag, 'skipped', f'complete in {job.output}'))
+            continue
+        # An incomplete earlier output of this tool (a run stopped midway) is redone.
+        redo = overwrite or written_by_replay(job.output)
+        try:
+            summary = replay(job.bag, job.output, model, settings, overwrite=redo,
+                             damage_state=state, table=job.table if tables else None,
+                             **options)
+            write_life_summary(life_summary_files(job.output), summary.life)
+            save_state(job.state_file, summary.life.state)
+        except (ReplayError, OSError) as err:
+            note = ' (the next bags of this turbine continue from the damage before it)' \
+                if job is not jobs[-1] else ''
+            reports.append(BagReport(job.bag, 'failed', f'{err}{note}'))
+            continue
+        state = summary.life.state
+        reports.append(BagReport(job.bag, 'done', f'{summary.line()}; damage '
+                                 f'{state.damage:.4g}', summary.failed))
+    return reports
+
+
+def _worker_start() -> None:
+    # A stop of the run stops each worker's current bag cleanly (its temporaries removed).
+    signal.signal(signal.SIGTERM, _stop)
+
+
+def _stop(signum, frame):
+    raise KeyboardInterrupt
+
+
+def replay_fleet(groups: List[List[BagJob]], model, settings, *, workers: int,
+                 overwrite: bool = False, tables: bool = False, options: Optional[dict] = None,
+                 report: Callable[[BagReport], None] = lambda r: None) -> List[BagReport]:
+    """
+    Replay every group, ``workers`` groups at a time; return one report per input bag.
+
+    A worker process that dies costs only its group: each of its bags is reported done (if its
+    outputs are complete) or failed, never missing.
+    """
+    options = options or {}
+    reports: List[BagReport] = []
+
+    def add(items):
+        for item in items:
+            reports.append(item)
+            report(item)
+    if workers <= 1 or len(groups) == 1:
+        for jobs in groups:
+            add(replay_group(jobs, model, settings, overwrite, tables, options))
+        return reports
+    # spawn: each worker a fresh interpreter, no lock inherited from a parent's threads.
+    pool = ProcessPoolExecutor(min(workers, len(groups)), initializer=_worker_start,
+                               mp_context=multiprocessing.get_context('spawn'))
+    try:
+        futures = {pool.submit(replay_group, jobs, model, settings, overwrite, tables,
+                               options): jobs for jobs in groups}
+        for future in as_completed(futures):
+            try:
+                add(future.result())
+            except BrokenProcessPool:
+                add(BagReport(job.bag, 'done', f'complete in {job.output} (its worker died '
+                              'after it)') if job.complete(tables) else
+                    BagReport(job.bag, 'failed', 'its worker process died (a re-run '
+                              'redoes it)') for job in futures[future])
+    except BaseException:
+        for child in multiprocessing.active_children():
+            child.terminate()                  # SIGTERM: each removes its temporaries
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown()
+    return reports

@@ -1,0 +1,136 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Many bags: one output each, turbines in parallel, damage handed on, failures reported."""
+
+import dataclasses
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from tdirb_ros import fleet
+from tdirb_ros.cli import main
+from tools.bagtools import paper_axial_sweep, write_bag
+
+HOUR_NS = 3_600_000_000_000
+
+
+def _shifted(samples, offset_ns):
+    return [dataclasses.replace(s, stamp_ns=s.stamp_ns + offset_ns) for s in samples]
+
+
+@pytest.fixture
+def turbines(tmp_path):
+    """Two turbines; wt01's later bag sorts first by name, so order must come from stamps."""
+    samples = paper_axial_sweep()[:120]
+    bags = {'wt01/b_early': samples[:60], 'wt01/a_late': samples[60:],
+            'wt02/c': _shifted(samples[:60], HOUR_NS)}
+    for name, part in bags.items():
+        write_bag(tmp_path / name, part)
+    write_bag(tmp_path / 'whole', samples)
+    return [tmp_path / name for name in bags]
+
+
+def _damage(path):
+    return json.loads(path.read_text())['damage']
+
+
+def test_turbines_in_parallel_hand_the_damage_on_in_stamp_order(tmp_path, turbines, capsys):
+    out = tmp_path / 'out'
+    assert main(['replay', *map(str, turbines), '-o', str(out), '--workers', '2',
+                 '--tables']) == 0
+    assert main(['replay', str(tmp_path / 'whole'), '-o', str(tmp_path / 'ow'),
+                 '--damage-state-out', str(tmp_path / 'whole.json')]) == 0
+    # The chained damage of wt01 equals one long bag (the cold first solve of the second bag
+    # agrees to the ring tolerance, see test_bag_replay's hourly bags).
+    assert _damage(out / 'a_late_damage.json') == pytest.approx(
+        _damage(tmp_path / 'whole.json'), rel=1e-9)
+    assert _damage(out / 'b_early_damage.json') < _damage(out / 'a_late_damage.json')
+    # wt02 starts from nothing: its bag holds the same wrenches as wt01's first.
+    assert _damage(out / 'c_damage.json') == pytest.approx(_damage(out / 'b_early_damage.json'),
+                                                           rel=1e-12)
+    for name in ('a_late', 'b_early', 'c'):
+        assert len((out / f'{name}_wrenches.csv').read_text().splitlines()) == 1 + 60
+    capsys.readouterr()
+    # A re-run skips what is complete and gives the same result.
+    before = (out / 'a_late_damage.json').read_text()
+    assert main(['replay', *map(str, turbines), '-o', str(out), '--workers', '2',
+                 '--tables']) == 0
+    assert '0 done, 3 skipped' in capsys.readouterr().err
+    assert (out / 'a_late_damage.json').read_text() == before
+
+
+def test_a_corrupt_bag_is_one_line_and_the_rest_complete(tmp_path, turbines, capsys):
+    data = next((tmp_path / 'wt02' / 'c').glob('*.mcap'))
+    data.write_bytes(data.read_bytes()[:200])
+    out = tmp_path / 'out'
+    assert main(['replay', *map(str, turbines), '-o', str(out), '--workers', '2']) == 2
+    err = capsys.readouterr().err
+    failed = [line for line in err.splitlines() if line.startswith('tdirb replay: failed')]
+    assert len(failed) == 1 and str(tmp_path / 'wt02' / 'c') in failed[0]
+    assert '2 done, 0 skipped (complete), 1 failed' in err
+    assert (out / 'a_late_damage.json').exists() and not (out / 'c').exists()
+    assert not [p for p in out.iterdir() if p.name.startswith('.')]
+
+
+def _dying_group(jobs, *args):
+    if any(job.bag.name == 'c' for job in jobs):
+        os.kill(os.getpid(), signal.SIGKILL)
+    return _real_group(jobs, *args)
+
+
+_real_group = fleet.replay_group
+
+
+def test_a_killed_worker_costs_its_bags_a_failed_line_never_silence(tmp_path, turbines,
+                                                                    monkeypatch, capsys):
+    monkeypatch.setattr(fleet, 'replay_group', _dying_group)
+    out = tmp_path / 'out'
+    assert main(['replay', *map(str, turbines), '-o', str(out), '--workers', '2']) == 2
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if line.startswith('tdirb replay: ')]
+    # Every input has its line: the dead worker's bag failed; the other group, broken with
+    # the pool or finished, is done or failed, and whatever is reported done is complete.
+    for bag in turbines:
+        mine = [line for line in lines if f' {bag}:' in line]
+        assert len(mine) == 1, (bag, err)
+    assert any(f'failed {turbines[2]}: its worker process died' in line for line in lines)
+    monkeypatch.undo()
+    assert main(['replay', *map(str, turbines), '-o', str(out), '--workers', '2']) == 0
+
+
+def test_a_stopped_fleet_run_leaves_no_temporaries_and_a_rerun_finishes(tmp_path):
+    samples = paper_axial_sweep(seconds_per_step=4.0)
+    bags = [tmp_path / f'wt0{k}' / f'day{k}' for k in (1, 2)]
+    for bag in bags:
+        write_bag(bag, samples)
+    out = tmp_path / 'out'
+    proc = subprocess.Popen([sys.executable, '-m', 'tdirb_ros.cli', 'replay',
+                             str(bags[0]), str(bags[1]), '-o', str(out),
+                             '--workers', '2'], stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60.0
+    while time.monotonic() < deadline and proc.poll() is None and not (
+            out.exists() and any(p.name.startswith('.') for p in out.iterdir())):
+        time.sleep(0.05)
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and 'interrupted' in err
+    assert sorted(p.name for p in out.iterdir()) == []
+    assert main(['replay', *map(str, bags), '-o', str(out), '--workers', '2']) == 0
