@@ -184,6 +184,37 @@ def _replay_section():
     return lines
 
 
+def _fleet_section():
+    """Many bags: the same four bags (two turbines) with 1 and 2 worker processes."""
+    import subprocess
+    import tempfile
+    from .bagtools import paper_axial_sweep, write_bag
+    lines = ['', '## Many bags (`tdirb replay BAG... -o OUTDIR --workers N`, 2 turbines x '
+             '2 bags)', '', '| workers | bags | wall s | speed-up over 1 worker |',
+             '|---|---|---|---|']
+    steal = StealMeter()
+    with tempfile.TemporaryDirectory() as tmp:
+        # 2 x 2 bags of 2000 wrenches + 2000 misalignments (100 s at 20 Hz), case (a)-type.
+        samples = paper_axial_sweep(seconds_per_step=100.0 / 22)
+        bags = [Path(tmp) / f'wt0{t}' / f'wt0{t}_part{k}' for t in (1, 2) for k in (1, 2)]
+        for k, bag in enumerate(bags):
+            half = len(samples) // 2
+            write_bag(bag, samples[:half] if k % 2 == 0 else samples[half:])
+        walls = {}
+        for workers in (1, 2):
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, '-m', 'tdirb_ros.cli', 'replay', *map(str, bags),
+                            '-o', str(Path(tmp) / f'out{workers}'), '--workers', str(workers)],
+                           capture_output=True, text=True, check=True)
+            walls[workers] = time.perf_counter() - t0
+            lines.append(f'| {workers} | {len(bags)} | {walls[workers]:.1f} | '
+                         f'{walls[1] / walls[workers]:.2f} |')
+            print(lines[-1], file=sys.stderr)
+    lines += ['', 'Goal (issue 13): >= 1.8x with 2 workers on this 2-core machine. Each run is '
+              'one CLI process (start-up and worker spawn included).', '', steal.line(), '']
+    return lines
+
+
 # The hand-written part of BENCHMARKS.md: what was measured across runs and sessions. A run
 # rewrites everything above it and keeps it as it is.
 HISTORY_HEADING = '## Speed history'
@@ -266,6 +297,7 @@ def main(argv=None) -> int:
     lines += _life_section(model)
     lines += _robustness_section()
     lines += _replay_section()
+    lines += _fleet_section()
     from .bench_node import node_section
     lines += node_section()
     text = '\n'.join(lines) + _kept_history(args.output)
