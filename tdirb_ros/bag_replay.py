@@ -27,6 +27,7 @@ from contextlib import contextmanager
 import csv
 import dataclasses
 from dataclasses import dataclass
+import math
 import os
 from pathlib import Path
 import shutil
@@ -93,6 +94,25 @@ class ReplaySummary:
     elapsed: float = 0.0
     life: Any = None         # the stream's life and damage at the end (damage.StreamLife)
     last_log: Any = None     # (log time, stamp) of the last wrench
+    first_stamp_ns: Optional[int] = None
+    last_stamp_ns: Optional[int] = None
+    max_p_max_pa: float = math.nan     # extremes over the rated states of the bag
+    min_s0: float = math.nan
+
+    def record(self, input_bag: Path) -> dict:
+        """
+        Return the run as JSON-ready values (None for none) for the life summary.
+
+        The turbine is the input bag's directory, as in a many-bag replay.
+        """
+        input_bag = Path(input_bag).resolve()
+        return {'input': str(input_bag), 'turbine': input_bag.parent.name,
+                'wrenches_read': self.read, 'wrenches_solved': self.solved,
+                'wrenches_failed': self.failed,
+                'first_stamp_s': _seconds(self.first_stamp_ns),
+                'last_stamp_s': _seconds(self.last_stamp_ns),
+                'max_p_max_pa': None if math.isnan(self.max_p_max_pa) else self.max_p_max_pa,
+                'min_S0': None if math.isnan(self.min_s0) else self.min_s0}
 
     def line(self) -> str:
         """One-line summary for the terminal."""
@@ -100,6 +120,10 @@ class ReplaySummary:
         return (f'{self.read} wrenches read, {self.solved} solved, {self.failed} failed, '
                 f'{self.misalignments} misalignment samples, {self.elapsed:.2f} s, '
                 f'{rate:.0f} messages/s')
+
+
+def _seconds(stamp_ns: Optional[int]) -> Optional[float]:
+    return None if stamp_ns is None else stamp_ns * 1e-9
 
 
 def output_topic(namespace: str, name: str) -> str:
@@ -332,6 +356,14 @@ def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_to
             if sink is not None:
                 sink(outcome)
             summary.last_log = (t_log, wrench.stamp_ns)
+            if summary.first_stamp_ns is None:
+                summary.first_stamp_ns = wrench.stamp_ns
+            summary.last_stamp_ns = wrench.stamp_ns
+            if outcome.life is not None:
+                summary.max_p_max_pa = max(summary.max_p_max_pa, outcome.life.p_max_pa) \
+                    if not math.isnan(summary.max_p_max_pa) else outcome.life.p_max_pa
+                summary.min_s0 = min(summary.min_s0, outcome.life.S0) \
+                    if not math.isnan(summary.min_s0) else outcome.life.S0
             if next_life[0] is None:
                 next_life[0] = wrench.stamp_ns + int(life_period_s * 1e9)
             elif wrench.stamp_ns >= next_life[0]:      # every life_period_s of bag time

@@ -203,6 +203,17 @@ def build_parser() -> argparse.ArgumentParser:
     _add_monitor_options(replay, max_solve_time=OFFLINE_MAX_SOLVE_TIME)
     _add_model_options(replay)
 
+    summary = sub.add_parser(
+        'summary', help='one line per turbine of a many-bag replay, and a fleet table',
+        description='Read the <bag>_life.json files that tdirb replay wrote in OUTDIR; print '
+                    'one line per turbine (time span, wrenches solved/failed, max p_max, min '
+                    'S0, damage) and write a CSV with one row per bag and per turbine '
+                    '(default OUTDIR/fleet_summary.csv, rewritten on each run).')
+    summary.add_argument('outdir', type=Path, metavar='OUTDIR')
+    summary.add_argument('-o', '--output', type=Path, metavar='FILE.csv',
+                         help='the fleet table elsewhere (then refused if it exists)')
+    summary.add_argument('--overwrite', action='store_true', help='replace an existing -o')
+
     play = sub.add_parser('play', help="publish a bag's wrench and misalignment over DDS",
                           description='Publish the wrench and misalignment topics of BAG with '
                                       'the recorded timing (loopback DDS as set in the '
@@ -288,6 +299,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     try:
         if args.command == 'play':
             return _run_play(args)
+        if args.command == 'summary':
+            return _run_summary(args)
         if getattr(args, 'slices', False) and not args.json:
             raise UsageError('--slices adds slice loads to the JSON: use it with --json')
         model = _model(args)
@@ -395,7 +408,7 @@ def _run_replay(model: BearingModel, args) -> int:
     if progress:
         sys.stderr.write('\n')
     life = summary.life
-    write_life_summary(life_files, life)
+    write_life_summary(life_files, life, summary.record(args.input))
     if args.damage_state_out is not None:
         save_state(args.damage_state_out, life.state)
     print(f'tdirb replay: {summary.line()} -> {args.output}; damage {life.state.damage:.4g} '
@@ -438,6 +451,31 @@ def _run_fleet(model: BearingModel, args) -> int:
     if counts['failed']:
         return EXIT_BAD_INPUT
     return EXIT_NOT_CONVERGED if any(r.wrenches_failed for r in reports) else EXIT_OK
+
+
+def _run_summary(args) -> int:
+    from .fleet import summarize, SUMMARY_NAME, write_summary
+    if not args.outdir.is_dir():
+        raise UsageError(f'{args.outdir} is not a directory')
+    target = args.output or args.outdir / SUMMARY_NAME
+    if args.output is not None and target.exists() and not args.overwrite:
+        raise UsageError(f'{target} exists (use --overwrite to replace it)')
+    rows = summarize(args.outdir)
+    if not rows:
+        raise UsageError(f'{args.outdir}: no <bag>_life.json of tdirb replay here')
+    for row in rows:
+        if row['scope'] != 'turbine':
+            continue
+        p_max, s0, span = row['max_p_max_pa'], row['min_S0'], row['span_h']
+        print(f"{row['turbine']}: {row['first_utc']} .. {row['last_utc']} "
+              f"({'-' if span is None else f'{span:.2f}'} h), {row['wrenches_solved']} solved, "
+              f"{row['wrenches_failed']} failed, max p_max "
+              f"{'-' if p_max is None else f'{p_max / 1e6:.0f} MPa'}, min S0 "
+              f"{'-' if s0 is None else f'{s0:.2f}'}, damage {row['damage_cumulative']:.4g}")
+    write_summary(target, rows)
+    print(f'tdirb summary: {sum(r["scope"] == "bag" for r in rows)} bags -> {target}',
+          file=sys.stderr)
+    return EXIT_OK
 
 
 def _run_play(args) -> int:

@@ -249,8 +249,13 @@ def life_summary_files(output: Path):
             output.with_name(output.name + '_life_histogram.csv')]
 
 
-def write_life_summary(paths, life) -> None:
-    """Write the cumulative life block and the revolutions histograms, atomically."""
+def write_life_summary(paths, life, run: Optional[dict] = None) -> None:
+    """
+    Write the cumulative life block and the revolutions histograms, atomically.
+
+    ``run`` (the replay's input, turbine, counts and extremes) goes in as the ``replay``
+    block, which ``tdirb summary`` reads.
+    """
     values = {k: (None if isinstance(v, float) and math.isinf(v) else v)
               for k, v in life.values().items()}
     histogram = [{'by': kind, 'from': lo, 'to': hi, 'revolutions': rev}
@@ -262,7 +267,8 @@ def write_life_summary(paths, life) -> None:
                                    'cumulative': values, 'histogram': [
                                        {k: (None if isinstance(v, float) and math.isinf(v)
                                             else v) for k, v in row.items()}
-                                       for row in histogram]}, indent=1))
+                                       for row in histogram],
+                                   **({'replay': run} if run is not None else {})}, indent=1))
     with atomic_path(paths[1]) as tmp, open(tmp, 'w', newline='') as out:
         writer = csv.DictWriter(out, ('by', 'from', 'to', 'revolutions'))
         writer.writeheader()

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Many bags on many cores: ``tdirb replay BAG [BAG ...] -o OUTDIR --workers N``.
+Many bags on many cores: ``tdirb replay BAG [BAG ...] -o OUTDIR --workers N``, ``tdirb summary``.
 
 The bags of one turbine (one input directory) are replayed one after another in the order of
 their start times, the damage state handed from each to the next; different turbines run in
@@ -26,7 +26,10 @@ from __future__ import annotations
 
 from concurrent.futures import as_completed, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
+import csv
 from dataclasses import dataclass
+from datetime import datetime, timezone
+import json
 import math
 import multiprocessing
 from pathlib import Path
@@ -35,6 +38,7 @@ from typing import Callable, Dict, List, Optional
 
 from rosbags.rosbag2 import Reader
 
+from .atomic import atomic_path
 from .bag_replay import replay, ReplayError, written_by_replay
 from .damage import life_summary_files, load_state, save_state, StateFileError, \
     write_life_summary
@@ -118,7 +122,8 @@ def replay_group(jobs: List[BagJob], model, settings, overwrite: bool, tables: b
             summary = replay(job.bag, job.output, model, settings, overwrite=redo,
                              damage_state=state, table=job.table if tables else None,
                              **options)
-            write_life_summary(life_summary_files(job.output), summary.life)
+            write_life_summary(life_summary_files(job.output), summary.life,
+                               summary.record(job.bag))
             save_state(job.state_file, summary.life.state)
         except (ReplayError, OSError) as err:
             note = ' (the next bags of this turbine continue from the damage before it)' \
@@ -181,3 +186,69 @@ def replay_fleet(groups: List[List[BagJob]], model, settings, *, workers: int,
         raise
     pool.shutdown()
     return reports
+
+
+SUMMARY_NAME = 'fleet_summary.csv'
+SUMMARY_COLUMNS = ('scope', 'turbine', 'bag', 'first_utc', 'last_utc', 'span_h',
+                   'wrenches_read', 'wrenches_solved', 'wrenches_failed', 'max_p_max_pa',
+                   'min_S0', 'damage', 'damage_cumulative', 'unmonitored_s')
+
+
+def summarize(outdir: Path) -> List[dict]:
+    """
+    Return one SUMMARY_COLUMNS row per replayed bag under ``outdir`` and one per turbine.
+
+    Read from each ``<bag>_life.json``; a turbine's bags are ordered by their first stamp and
+    the per-bag damage and unmonitored time are the differences of the cumulative values.
+    """
+    bags: Dict[str, List[dict]] = {}
+    for path in sorted(Path(outdir).glob('*_life.json')):
+        try:
+            data = json.loads(path.read_text(encoding='utf-8'))
+            run, cumulative = data['replay'], data['cumulative']
+        except (OSError, ValueError, KeyError, TypeError) as err:
+            raise ReplayError(f'{path}: not a life summary of tdirb replay ({err})') from err
+        bags.setdefault(run['turbine'], []).append(
+            {'run': run, 'cumulative': cumulative, 'bag': path.name[:-len('_life.json')]})
+    rows = []
+    for turbine, items in sorted(bags.items()):
+        items.sort(key=lambda item: item['run']['first_stamp_s'] or math.inf)
+        damage = unmonitored = 0.0
+        for item in items:
+            run, cumulative = item['run'], item['cumulative']
+            rows.append(_summary_row('bag', turbine, item['bag'], [run],
+                                     cumulative['damage'] - damage, cumulative['damage'],
+                                     cumulative['unmonitored_s'] - unmonitored))
+            damage, unmonitored = cumulative['damage'], cumulative['unmonitored_s']
+        rows.append(_summary_row('turbine', turbine, '', [item['run'] for item in items],
+                                 None, damage, None))
+    return rows
+
+
+def _summary_row(scope, turbine, bag, runs, damage, cumulative, unmonitored) -> dict:
+    def extreme(pick, key):
+        values = [run[key] for run in runs if run[key] is not None]
+        return pick(values) if values else None
+    first, last = extreme(min, 'first_stamp_s'), extreme(max, 'last_stamp_s')
+    row = {'scope': scope, 'turbine': turbine, 'bag': bag,
+           'first_utc': _utc(first), 'last_utc': _utc(last),
+           'span_h': None if first is None else (last - first) / 3600.0,
+           'max_p_max_pa': extreme(max, 'max_p_max_pa'), 'min_S0': extreme(min, 'min_S0'),
+           'damage': damage, 'damage_cumulative': cumulative, 'unmonitored_s': unmonitored}
+    for key in ('wrenches_read', 'wrenches_solved', 'wrenches_failed'):
+        row[key] = sum(run[key] for run in runs)
+    return row
+
+
+def _utc(seconds: Optional[float]) -> Optional[str]:
+    if seconds is None:
+        return None
+    return datetime.fromtimestamp(seconds, timezone.utc).isoformat(timespec='seconds')
+
+
+def write_summary(path: Path, rows: List[dict]) -> None:
+    """Write the fleet table (SUMMARY_COLUMNS, empty cells for none), atomically."""
+    with atomic_path(path) as tmp, open(tmp, 'w', newline='', encoding='utf-8') as out:
+        writer = csv.DictWriter(out, SUMMARY_COLUMNS)
+        writer.writeheader()
+        writer.writerows({k: ('' if v is None else v) for k, v in row.items()} for row in rows)

@@ -14,6 +14,7 @@
 
 """Many bags: one output each, turbines in parallel, damage handed on, failures reported."""
 
+import csv
 import dataclasses
 import json
 import os
@@ -134,3 +135,30 @@ def test_a_stopped_fleet_run_leaves_no_temporaries_and_a_rerun_finishes(tmp_path
     assert proc.returncode == 130 and 'interrupted' in err
     assert sorted(p.name for p in out.iterdir()) == []
     assert main(['replay', *map(str, bags), '-o', str(out), '--workers', '2']) == 0
+
+
+def test_summary_has_a_line_per_turbine_and_a_row_per_bag(tmp_path, turbines, capsys):
+    out = tmp_path / 'out'
+    assert main(['replay', *map(str, turbines), '-o', str(out), '--workers', '1']) == 0
+    capsys.readouterr()
+    assert main(['summary', str(out)]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    assert [line.split(':')[0] for line in printed] == ['wt01', 'wt02']
+    with open(out / fleet.SUMMARY_NAME, newline='') as handle:
+        rows = list(csv.DictReader(handle))
+    assert [(r['scope'], r['bag']) for r in rows] == [
+        ('bag', 'b_early'), ('bag', 'a_late'), ('turbine', ''), ('bag', 'c'), ('turbine', '')]
+    wt01 = rows[2]
+    assert int(wt01['wrenches_solved']) == 120 and int(wt01['wrenches_failed']) == 0
+    # The bag rows' damage adds up to the turbine's; the extremes are the bags' extremes.
+    assert float(rows[0]['damage']) + float(rows[1]['damage']) == pytest.approx(
+        float(wt01['damage_cumulative']), rel=1e-12)
+    assert float(wt01['damage_cumulative']) == _damage(out / 'a_late_damage.json')
+    assert float(wt01['max_p_max_pa']) == max(float(r['max_p_max_pa']) for r in rows[:2])
+    assert float(wt01['min_S0']) == min(float(r['min_S0']) for r in rows[:2])
+    assert float(wt01['span_h']) == pytest.approx(119 * 0.05 / 3600, rel=1e-6)
+    assert rows[3]['first_utc'].startswith('2026-01-01T01:00:00')
+    # Explicit -o follows the --overwrite rule; the default table is rewritten.
+    assert main(['summary', str(out), '-o', str(out / fleet.SUMMARY_NAME)]) == 2
+    assert main(['summary', str(out)]) == 0
+    assert main(['summary', str(tmp_path / 'wt01')]) == 2
