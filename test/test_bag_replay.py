@@ -235,18 +235,23 @@ def test_damaged_bags_fail_cleanly(tmp_path, paper_model, storage, how):
     assert not list(tmp_path.glob('.out*'))
 
 
-def test_read_error_midway_keeps_a_partial_bag_only_when_asked(tmp_path, paper_model,
-                                                               monkeypatch):
-    bag = tmp_path / 'in'
-    write_bag(bag, _samples(10))
+def _fail_reading_at(monkeypatch, index):
+    """Make the bag reader raise at message ``index``, as a damaged storage file does."""
     original = Reader.messages
 
     def failing(self, *args, **kwargs):
         for k, item in enumerate(original(self, *args, **kwargs)):
-            if k == 9:
+            if k == index:
                 raise OverflowError('simulated damage')
             yield item
     monkeypatch.setattr(Reader, 'messages', failing)
+
+
+def test_read_error_midway_keeps_a_partial_bag_only_when_asked(tmp_path, paper_model,
+                                                               monkeypatch):
+    bag = tmp_path / 'in'
+    write_bag(bag, _samples(10))
+    _fail_reading_at(monkeypatch, 9)
     out = tmp_path / 'out'
     with pytest.raises(ReplayError, match='unreadable after 5 wrench messages'):
         replay(bag, out, paper_model)
@@ -397,14 +402,7 @@ def test_table_has_one_row_per_wrench_as_in_the_output_bag(tmp_path, paper_model
 def test_table_is_not_left_behind_by_a_failed_replay(tmp_path, paper_model, monkeypatch):
     bag = tmp_path / 'in'
     write_bag(bag, _samples(10))
-    original = Reader.messages
-
-    def failing(self, *args, **kwargs):
-        for k, item in enumerate(original(self, *args, **kwargs)):
-            if k == 9:
-                raise OverflowError('simulated damage')
-            yield item
-    monkeypatch.setattr(Reader, 'messages', failing)
+    _fail_reading_at(monkeypatch, 9)
     table = tmp_path / 'wrenches.csv'
     with pytest.raises(ReplayError, match='unreadable'):
         replay(bag, tmp_path / 'out', paper_model, table=table)
