@@ -19,6 +19,8 @@ setup(
     # already; pip users install requirements-ros.txt (see README).
     install_requires=['numpy>=1.26,<3', 'PyYAML>=6.0,<7',
                       'rosbags>=0.11.9,<0.12', 'matplotlib>=3.8,<4', 'setuptools'],
+    # Optional: Parquet tables (`tdirb replay --table FILE.parquet`); CSV needs nothing.
+    extras_require={'parquet': ['pyarrow>=14']},
     zip_safe=True,
     maintainer='tdirb_ros maintainers',
     maintainer_email='maintainers@tdirb-ros.invalid',

@@ -24,7 +24,6 @@ target and renamed into place only when the whole input was read.
 from __future__ import annotations
 
 from contextlib import contextmanager
-import csv
 import dataclasses
 from dataclasses import dataclass
 import math
@@ -52,7 +51,7 @@ from .outputs import (array_message, ARRAY_TOPICS, diagnostics_message, DIAGNOST
                       SCALARS_TOPIC)
 from .pairing import Pairer
 from .settings import MonitorSettings
-from .tables import STREAM_COLUMNS, stream_row
+from .tables import parquet_module, stream_row, StreamTable, TABLE_SUFFIXES, TableError
 
 WRENCH_TYPE = 'geometry_msgs/msg/WrenchStamped'
 MISALIGNMENT_TYPE = 'geometry_msgs/msg/Vector3Stamped'
@@ -163,8 +162,13 @@ def replay(input_bag: Path, output_bag: Path, model: BearingModel,
     check_target(input_bag, output_bag, overwrite)
     if table is not None:
         table = Path(table)
-        if table.suffix.lower() != '.csv':
-            raise ReplayError(f'--table must end in .csv, not {table.name!r}')
+        if table.suffix.lower() not in TABLE_SUFFIXES:
+            raise ReplayError(f'--table must end in .csv or .parquet, not {table.name!r}')
+        if table.suffix.lower() == '.parquet':
+            try:
+                parquet_module()
+            except TableError as err:
+                raise ReplayError(str(err)) from err
         if table.exists() and not overwrite:
             raise ReplayError(f'table {table} exists (use --overwrite to replace it)')
     if partial:
@@ -193,7 +197,7 @@ def replay(input_bag: Path, output_bag: Path, model: BearingModel,
     try:
         _check_topics(reader, input_bag, wrench_topic, misalignment_topic)
         with Writer(tmp, version=9, storage_plugin=STORAGES[storage]) as writer, \
-                _table_sink(table_tmp, namespace) as sink:
+                _table_sink(table_tmp, table, namespace) as sink:
             read_error = _run(reader, writer, model, settings, summary, wrench_topic,
                               misalignment_topic, namespace, progress, speed_topic,
                               damage_state, life_period_s, sink)
@@ -233,22 +237,20 @@ def _discard(path: Optional[Path]) -> None:
 
 
 @contextmanager
-def _table_sink(path: Optional[Path], namespace: str):
+def _table_sink(path: Optional[Path], target: Optional[Path], namespace: str):
     """Yield a function that writes one STREAM_COLUMNS row per outcome into ``path``."""
     if path is None:
         yield None
         return
-    with open(path, 'w', newline='', encoding='utf-8') as out:
-        writer = csv.DictWriter(out, STREAM_COLUMNS)
-        writer.writeheader()
+    table = StreamTable(path, target.suffix.lower())
 
-        def sink(outcome):
-            worst = max(outcome.statuses, key=lambda status: status.level)
-            writer.writerow(stream_row(outcome, namespace, LEVEL_NAMES[worst.level],
-                                       worst.message))
+    def sink(outcome):
+        worst = max(outcome.statuses, key=lambda status: status.level)
+        table.write(stream_row(outcome, namespace, LEVEL_NAMES[worst.level], worst.message))
+    try:
         yield sink
-        out.flush()
-        os.fsync(out.fileno())
+    finally:
+        table.close()
 
 
 def partial_path(output_bag: Path) -> Path:

@@ -194,9 +194,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help='continue the damage of an earlier replay (its --damage-state-out)')
     replay.add_argument('--damage-state-out', type=Path, metavar='OUT.json',
                         help='write the final damage state (to continue with the next bag)')
-    replay.add_argument('--table', type=Path, metavar='FILE.csv',
+    replay.add_argument('--table', type=Path, metavar='FILE.csv|FILE.parquet',
                         help='also write one tidy row per wrench: stamp, inputs, per-row '
-                             'results, life, damage, status, level (SI, angles in rad)')
+                             'results, life, damage, status, level (SI, angles in rad); '
+                             '.parquet needs the extra tdirb_ros[parquet] (pyarrow)')
     replay.add_argument('--life-period', type=_finite_float, default=60.0, metavar='S',
                         help='life status and life/summary every S seconds of bag time '
                              '(default %(default)s; also at the end)')

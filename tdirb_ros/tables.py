@@ -283,3 +283,86 @@ def write_duty(path: Path, records, total, overwrite: bool) -> None:
             writer.writerows(records)
         out.flush()
         os.fsync(out.fileno())
+
+
+TABLE_SUFFIXES = ('.csv', '.parquet')
+TEXT_COLUMNS = frozenset(('time_utc', 'namespace', 'frame_id', 'tilt_source', 'status',
+                          'level', 'error'))
+BOOL_COLUMNS = frozenset(('converged', 'eq60_valid'))
+PARQUET_BATCH_ROWS = 4096        # rows held in memory between Parquet row groups
+
+
+def parquet_module():
+    """Return ``pyarrow.parquet``, or raise TableError saying how to install it."""
+    try:
+        import pyarrow.parquet as parquet
+    except ImportError as err:
+        raise TableError('a .parquet table needs pyarrow: pip install "tdirb_ros[parquet]" '
+                         '(or write .csv)') from err
+    return parquet
+
+
+class StreamTable:
+    """
+    STREAM_COLUMNS rows into ``path`` as CSV, or as Parquet when ``kind`` is '.parquet'.
+
+    Parquet columns are typed from their names: text, bool, int64 for roller counts, float64
+    for the rest (stamp_s too: exact to about 0.2 µs; the CSV keeps every nanosecond).
+    """
+
+    def __init__(self, path: Path, kind: str):
+        self._path, self._rows, self._writer = path, [], None
+        if kind == '.parquet':
+            parquet = parquet_module()
+            import pyarrow as pa
+            self._schema = pa.schema([(name, self._arrow_type(pa, name))
+                                      for name in STREAM_COLUMNS])
+            self._pa = pa
+            self._writer = parquet.ParquetWriter(str(path), self._schema)
+            self._csv = None
+        else:
+            self._handle = open(path, 'w', newline='', encoding='utf-8')
+            self._csv = csv.DictWriter(self._handle, STREAM_COLUMNS)
+            self._csv.writeheader()
+
+    @staticmethod
+    def _arrow_type(pa, name):
+        if name in TEXT_COLUMNS:
+            return pa.string()
+        if name in BOOL_COLUMNS:
+            return pa.bool_()
+        return pa.int64() if name.endswith('loaded_rollers') else pa.float64()
+
+    def write(self, row: dict) -> None:
+        """Add one row (as :func:`stream_row` returns it)."""
+        if self._csv is not None:
+            self._csv.writerow(row)
+            return
+        self._rows.append(row)
+        if len(self._rows) >= PARQUET_BATCH_ROWS:
+            self._flush()
+
+    def _flush(self):
+        if not self._rows:
+            return
+        columns = {}
+        for name in STREAM_COLUMNS:
+            kind = self._schema.field(name).type
+            cast = str if kind == self._pa.string() else (
+                (lambda v: v is True or v == 'True') if kind == self._pa.bool_() else
+                int if kind == self._pa.int64() else float)
+            columns[name] = [None if row[name] == '' else cast(row[name]) for row in self._rows]
+        self._writer.write_table(self._pa.table(columns, schema=self._schema))
+        self._rows = []
+
+    def close(self) -> None:
+        """Write what is held and close the file (fsynced: it is renamed into place next)."""
+        if self._csv is not None:
+            self._handle.flush()
+            os.fsync(self._handle.fileno())
+            self._handle.close()
+            return
+        self._flush()
+        self._writer.close()
+        with open(self._path, 'rb+') as handle:
+            os.fsync(handle.fileno())

@@ -411,6 +411,45 @@ def test_table_is_not_left_behind_by_a_failed_replay(tmp_path, paper_model, monk
     table.write_text('kept\n')
     with pytest.raises(ReplayError, match='exists'):
         replay(bag, tmp_path / 'out', paper_model, table=table)
-    with pytest.raises(ReplayError, match='must end in .csv'):
-        replay(bag, tmp_path / 'out', paper_model, table=tmp_path / 'w.parquet')
+    with pytest.raises(ReplayError, match='must end in .csv or .parquet'):
+        replay(bag, tmp_path / 'out', paper_model, table=tmp_path / 'w.xlsx')
     assert table.read_text() == 'kept\n' and not (tmp_path / 'out').exists()
+
+
+def test_parquet_table_holds_the_csv_rows_typed(tmp_path, paper_model):
+    import pyarrow.parquet as parquet      # the optional extra: make test installs it
+    bag = tmp_path / 'in'
+    samples = _samples(5)
+    samples[3] = Sample(samples[3].stamp_ns, (math.nan,) + samples[3].wrench[1:],
+                        samples[3].tilt)
+    write_bag(bag, samples)
+    replay(bag, tmp_path / 'o1', paper_model, table=tmp_path / 't.csv')
+    replay(bag, tmp_path / 'o2', paper_model, table=tmp_path / 't.parquet')
+    with open(tmp_path / 't.csv', newline='') as handle:
+        rows = list(csv.DictReader(handle))
+    table = parquet.read_table(tmp_path / 't.parquet')
+    assert table.column_names == list(rows[0]) and table.num_rows == len(rows) == 5
+    assert str(table.schema.field('converged').type) == 'bool'
+    assert str(table.schema.field('row1_loaded_rollers').type) == 'int64'
+    for expected, got in zip(rows, table.to_pylist()):
+        for name, text in expected.items():
+            value = got[name]
+            if text == '':
+                assert value is None, name
+            elif isinstance(value, bool):
+                assert str(value) == text, name
+            elif isinstance(value, (int, float)):
+                # stamp_s: float64 holds epoch seconds to about 0.2 µs (the CSV is exact).
+                assert value == pytest.approx(float(text), rel=1e-15, abs=1e-6), name
+            else:
+                assert value == text, name
+
+
+def test_parquet_without_pyarrow_is_refused_before_any_work(tmp_path, paper_model,
+                                                            monkeypatch):
+    import sys
+    monkeypatch.setitem(sys.modules, 'pyarrow.parquet', None)    # import then fails
+    write_bag(tmp_path / 'in', _samples(2))
+    with pytest.raises(ReplayError, match=r'pip install "tdirb_ros\[parquet\]"'):
+        replay(tmp_path / 'in', tmp_path / 'out', paper_model, table=tmp_path / 't.parquet')
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['in']

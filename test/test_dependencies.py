@@ -17,6 +17,7 @@
 import ast
 from pathlib import Path
 import re
+import subprocess
 import sys
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -29,6 +30,8 @@ KNOWN = {
     'std_msgs': ('std_msgs', None), 'diagnostic_msgs': ('diagnostic_msgs', None),
     'visualization_msgs': ('visualization_msgs', None),
 }
+# Optional extras: import name -> setup.py extras_require key (never in install_requires).
+OPTIONAL = {'pyarrow': 'parquet'}
 
 
 def _imported():
@@ -44,6 +47,9 @@ def _imported():
 
 def test_every_import_is_declared_and_every_declaration_imported():
     imported = _imported()
+    optional = imported & set(OPTIONAL)
+    assert optional == set(OPTIONAL)
+    imported -= optional
     assert imported <= set(KNOWN), f'imported but not in this test: {imported - set(KNOWN)}'
     xml = set(re.findall(r'<exec_depend>([^<]+)</exec_depend>', (ROOT / 'package.xml')
                          .read_text()))
@@ -52,3 +58,18 @@ def test_every_import_is_declared_and_every_declaration_imported():
                               .split(']')[0]))
     assert xml == {KNOWN[n][0] for n in imported if KNOWN[n][0]}
     assert requires == {KNOWN[n][1] for n in imported if KNOWN[n][1]}
+
+
+def test_optional_extras_are_declared_and_imported_only_when_used():
+    setup = (ROOT / 'setup.py').read_text()
+    for name, extra in OPTIONAL.items():
+        assert re.search(rf"'{extra}': \['{name}[<>=]", setup), (name, extra)
+    # Importing every module of the package does not import an optional dependency.
+    code = ('import sys, importlib, pkgutil, tdirb_ros\n'
+            'for m in pkgutil.walk_packages(tdirb_ros.__path__, "tdirb_ros."):\n'
+            '    if m.name not in ("tdirb_ros.node", "tdirb_ros.play"):\n'
+            '        importlib.import_module(m.name)\n'
+            f'print(sorted(set({sorted(OPTIONAL)!r}) & set(sys.modules)))')
+    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          check=True)
+    assert done.stdout.strip() == '[]'
