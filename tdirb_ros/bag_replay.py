@@ -51,7 +51,7 @@ from .outputs import (array_message, ARRAY_TOPICS, diagnostics_message, DIAGNOST
                       SCALARS_TOPIC)
 from .pairing import Pairer
 from .settings import MonitorSettings
-from .tables import parquet_module, stream_row, StreamTable, TABLE_SUFFIXES, TableError
+from .tables import parquet_module, RowTable, stream_row, TABLE_SUFFIXES, TableError
 
 WRENCH_TYPE = 'geometry_msgs/msg/WrenchStamped'
 MISALIGNMENT_TYPE = 'geometry_msgs/msg/Vector3Stamped'
@@ -242,7 +242,7 @@ def _table_sink(path: Optional[Path], target: Optional[Path], namespace: str):
     if path is None:
         yield None
         return
-    table = StreamTable(path, target.suffix.lower())
+    table = RowTable(path, target.suffix.lower())
 
     def sink(outcome):
         worst = max(outcome.statuses, key=lambda status: status.level)

@@ -22,7 +22,6 @@ stderr naming what and where).
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 import os
@@ -42,8 +41,9 @@ from .damage import (life_summary_files, load_state, save_state, StateFileError,
                      write_life_summary)
 from .report import format_life, format_table
 from .settings import BY_NAME, MONITOR_PARAMETERS, monitor_settings, MonitorSettings
-from .tables import (duty_cycle, DUTY_SHARES, LIFE_COLUMNS, life_row, read_cases,
-                     SUMMARY_COLUMNS, summary_row, TableError, write_duty)
+from .tables import (duty_cycle, DUTY_SHARES, LIFE_COLUMNS, life_row, parquet_module,
+                     read_cases, RowTable, SUMMARY_COLUMNS, summary_row, TABLE_SUFFIXES,
+                     TableError, write_duty)
 
 EXIT_OK, EXIT_NOT_CONVERGED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -137,7 +137,9 @@ def build_parser() -> argparse.ArgumentParser:
                     'object per case. Exit 0 if every case converged, 1 if some did not, 2 on '
                     'bad input.')
     batch.add_argument('cases', type=Path, metavar='CASES.csv')
-    batch.add_argument('-o', '--output', type=Path, required=True, metavar='OUT.csv|OUT.jsonl')
+    batch.add_argument('-o', '--output', type=Path, required=True,
+                       metavar='OUT.csv|OUT.parquet|OUT.jsonl',
+                       help='.parquet needs the extra tdirb_ros[parquet] (pyarrow)')
     _add_model_options(batch)
     _add_time_bound(batch)
     batch.add_argument('--overwrite', action='store_true', help='replace an existing output')
@@ -523,15 +525,19 @@ def _progress(done: int, stream=sys.stderr) -> None:
 
 def _run_batch(model: BearingModel, args) -> int:
     suffix = args.output.suffix.lower()
-    if suffix not in ('.csv', '.jsonl'):
-        raise UsageError(f'output must end in .csv or .jsonl, not {args.output.name!r}')
+    if suffix not in TABLE_SUFFIXES + ('.jsonl',):
+        raise UsageError(f'output must end in .csv, .parquet or .jsonl, not '
+                         f'{args.output.name!r}')
+    if suffix == '.parquet':
+        parquet_module()                  # refused before any solve when pyarrow is missing
     directory = args.output.parent if str(args.output.parent) else Path('.')
     if not directory.is_dir():
         raise UsageError(f'output directory {directory} does not exist')
     if not os.access(directory, os.W_OK):
         raise UsageError(f'output directory {directory} is not writable')
     if args.output.is_dir():
-        raise UsageError(f'output {args.output} is a directory: name a .csv or .jsonl file')
+        raise UsageError(f'output {args.output} is a directory: name a .csv, .parquet or '
+                         '.jsonl file')
     if args.output.exists() and args.cases.exists() and args.output.samefile(args.cases):
         raise UsageError(f'output {args.output} is the input: choose another output')
     if args.output.exists() and not args.overwrite:
@@ -540,10 +546,9 @@ def _run_batch(model: BearingModel, args) -> int:
     n_bad_input = n_not_converged = n_cases = 0
     life_model = LifeModel(model) if args.life else None
     columns = SUMMARY_COLUMNS[:-1] + (LIFE_COLUMNS if args.life else ()) + ('error',)
-    with atomic_path(args.output) as tmp, open(tmp, 'w', newline='') as out:
-        csv_out = csv.DictWriter(out, columns) if suffix == '.csv' else None
-        if csv_out:
-            csv_out.writeheader()
+    with atomic_path(args.output) as tmp:
+        table = RowTable(tmp, suffix, columns) if suffix in TABLE_SUFFIXES else None
+        out = open(tmp, 'w', newline='') if table is None else None
         state = None
         options = _solver_options(args)
         for item in read_cases(args.cases, args.keep_going):
@@ -559,11 +564,11 @@ def _run_batch(model: BearingModel, args) -> int:
                 state = None
             life = life_model.evaluate(result, args.speed_rpm) \
                 if life_model is not None and result is not None else None
-            if csv_out:
+            if table is not None:
                 row = summary_row(item.index, item.stamp, result, item.error or '')
                 if life is not None:
                     row.update(life_row(life))
-                csv_out.writerow(row)
+                table.write(row)
             else:
                 record = {'case': item.index, 'line': item.line, 'stamp': item.stamp}
                 if result is None:
@@ -577,8 +582,12 @@ def _run_batch(model: BearingModel, args) -> int:
                 _progress(n_cases)
         if show_progress:
             sys.stderr.write('\n')
-        out.flush()
-        os.fsync(out.fileno())
+        if table is not None:
+            table.close()
+        else:
+            out.flush()
+            os.fsync(out.fileno())
+            out.close()
     print(f'tdirb batch: {n_cases} cases, {n_cases - n_bad_input - n_not_converged} converged, '
           f'{n_not_converged} not converged, {n_bad_input} bad input -> {args.output}',
           file=sys.stderr)

@@ -286,9 +286,11 @@ def write_duty(path: Path, records, total, overwrite: bool) -> None:
 
 
 TABLE_SUFFIXES = ('.csv', '.parquet')
+# Parquet types by column name (CSV is text); the rest are float64.
 TEXT_COLUMNS = frozenset(('time_utc', 'namespace', 'frame_id', 'tilt_source', 'status',
-                          'level', 'error'))
+                          'level', 'error', 'stamp'))
 BOOL_COLUMNS = frozenset(('converged', 'eq60_valid'))
+INT_COLUMNS = frozenset(('case', 'iterations'))
 PARQUET_BATCH_ROWS = 4096        # rows held in memory between Parquet row groups
 
 
@@ -302,27 +304,27 @@ def parquet_module():
     return parquet
 
 
-class StreamTable:
+class RowTable:
     """
-    STREAM_COLUMNS rows into ``path`` as CSV, or as Parquet when ``kind`` is '.parquet'.
+    Rows of ``columns`` into ``path`` as CSV, or as Parquet when ``kind`` is '.parquet'.
 
-    Parquet columns are typed from their names: text, bool, int64 for roller counts, float64
-    for the rest (stamp_s too: exact to about 0.2 µs; the CSV keeps every nanosecond).
+    Parquet columns are typed from their names: text, bool, int64 for counts, float64 for the
+    rest (stamp_s too: exact to about 0.2 µs; the CSV keeps every nanosecond).
     """
 
-    def __init__(self, path: Path, kind: str):
-        self._path, self._rows, self._writer = path, [], None
+    def __init__(self, path: Path, kind: str, columns=STREAM_COLUMNS):
+        self._path, self._rows, self._writer, self._columns = path, [], None, columns
         if kind == '.parquet':
             parquet = parquet_module()
             import pyarrow as pa
             self._schema = pa.schema([(name, self._arrow_type(pa, name))
-                                      for name in STREAM_COLUMNS])
+                                      for name in columns])
             self._pa = pa
             self._writer = parquet.ParquetWriter(str(path), self._schema)
             self._csv = None
         else:
             self._handle = open(path, 'w', newline='', encoding='utf-8')
-            self._csv = csv.DictWriter(self._handle, STREAM_COLUMNS)
+            self._csv = csv.DictWriter(self._handle, columns)
             self._csv.writeheader()
 
     @staticmethod
@@ -331,10 +333,12 @@ class StreamTable:
             return pa.string()
         if name in BOOL_COLUMNS:
             return pa.bool_()
-        return pa.int64() if name.endswith('loaded_rollers') else pa.float64()
+        if name in INT_COLUMNS or name.endswith('loaded_rollers'):
+            return pa.int64()
+        return pa.float64()
 
     def write(self, row: dict) -> None:
-        """Add one row (as :func:`stream_row` returns it)."""
+        """Add one row (a dict of the columns, cells as :func:`stream_row` makes them)."""
         if self._csv is not None:
             self._csv.writerow(row)
             return
@@ -346,12 +350,13 @@ class StreamTable:
         if not self._rows:
             return
         columns = {}
-        for name in STREAM_COLUMNS:
+        for name in self._columns:
             kind = self._schema.field(name).type
             cast = str if kind == self._pa.string() else (
                 (lambda v: v is True or v == 'True') if kind == self._pa.bool_() else
                 int if kind == self._pa.int64() else float)
-            columns[name] = [None if row[name] == '' else cast(row[name]) for row in self._rows]
+            cells = (row.get(name, '') for row in self._rows)     # missing: empty, as in CSV
+            columns[name] = [None if cell == '' else cast(cell) for cell in cells]
         self._writer.write_table(self._pa.table(columns, schema=self._schema))
         self._rows = []
 

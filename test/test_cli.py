@@ -110,6 +110,23 @@ def test_batch_csv_and_jsonl(tmp_path, capsys):
     assert records[0]['rows'][0]['outer'][0] == pytest.approx(89.87e3, rel=0.005)
 
 
+def test_batch_parquet_holds_the_csv_rows_typed(tmp_path):
+    import pyarrow.parquet as parquet      # the optional extra: make test installs it
+    cases = _write_cases(tmp_path / 'cases.csv', [
+        (1090e3, 0, 350e3, 0, 0, 0, 0, 't0'), (1090e3, 0, 'x', 0, 0, 0, 0, 't1')])
+    for suffix in ('csv', 'parquet'):
+        assert main(['batch', str(cases), '-o', str(tmp_path / f'o.{suffix}'), '--life',
+                     '--keep-going']) == 2
+    rows = list(csv.DictReader(open(tmp_path / 'o.csv')))
+    table = parquet.read_table(tmp_path / 'o.parquet').to_pylist()
+    assert list(table[0]) == list(rows[0]) and len(table) == len(rows) == 2
+    assert table[0]['case'] == int(rows[0]['case']) and table[0]['stamp'] == 't0'
+    assert table[0]['converged'] is True and table[1]['converged'] is False
+    assert table[0]['row1_max_load_n'] == float(rows[0]['row1_max_load_n'])
+    assert table[0]['S0'] == float(rows[0]['S0']) and table[1]['S0'] is None
+    assert 'fz is not a number' in table[1]['error']
+
+
 def test_batch_bad_row_names_file_and_line(tmp_path, capsys):
     cases = _write_cases(tmp_path / 'cases.csv', [(1090e3, 0, 350e3, 0, 0, 0, 0, 'a'),
                                                   (1090e3, 0, 'nan', 0, 0, 0, 0, 'b')])
