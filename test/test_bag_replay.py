@@ -364,12 +364,17 @@ def test_a_damage_state_of_another_bearing_or_corrupt_is_refused(tmp_path, capsy
     assert 'not a damage state' in capsys.readouterr().err
 
 
-def test_table_has_one_row_per_wrench_as_in_the_output_bag(tmp_path, paper_model):
-    bag = tmp_path / 'in'
-    samples = _samples(6)
-    samples[2] = Sample(samples[2].stamp_ns, (math.inf,) + samples[2].wrench[1:],
-                        samples[2].tilt)
+def _bag_with_a_bad_wrench(bag, n, index, force_x):
+    """Write ``n`` samples, wrench ``index`` with a non-finite force x; return both."""
+    samples = _samples(n)
+    bad = samples[index]
+    samples[index] = Sample(bad.stamp_ns, (force_x,) + bad.wrench[1:], bad.tilt)
     write_bag(bag, samples)
+    return bag, samples
+
+
+def test_table_has_one_row_per_wrench_as_in_the_output_bag(tmp_path, paper_model):
+    bag, samples = _bag_with_a_bad_wrench(tmp_path / 'in', 6, 2, math.inf)
     out, table = tmp_path / 'out', tmp_path / 'wrenches.csv'
     summary = replay(bag, out, paper_model, namespace='wt07', table=table)
     with open(table, newline='') as handle:
@@ -418,11 +423,7 @@ def test_table_is_not_left_behind_by_a_failed_replay(tmp_path, paper_model, monk
 
 def test_parquet_table_holds_the_csv_rows_typed(tmp_path, paper_model):
     import pyarrow.parquet as parquet      # the optional extra: make test installs it
-    bag = tmp_path / 'in'
-    samples = _samples(5)
-    samples[3] = Sample(samples[3].stamp_ns, (math.nan,) + samples[3].wrench[1:],
-                        samples[3].tilt)
-    write_bag(bag, samples)
+    bag, _ = _bag_with_a_bad_wrench(tmp_path / 'in', 5, 3, math.nan)
     replay(bag, tmp_path / 'o1', paper_model, table=tmp_path / 't.csv')
     replay(bag, tmp_path / 'o2', paper_model, table=tmp_path / 't.parquet')
     with open(tmp_path / 't.csv', newline='') as handle:
