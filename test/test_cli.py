@@ -160,7 +160,7 @@ def test_batch_exit_1_when_a_case_does_not_converge(tmp_path, capsys):
 
 
 def test_every_solve_is_time_bounded_by_default_and_says_so(capsys):
-    from tdirb_ros.cli import CLI_MAX_SOLVE_TIME, build_parser
+    from tdirb_ros.arguments import build_parser, CLI_MAX_SOLVE_TIME
     assert build_parser().parse_args(['solve']).max_solve_time == CLI_MAX_SOLVE_TIME > 0
     assert main(['solve', '--fx', '1090e3', '--fz', '550e3', '--tilt-x', '0', '--tilt-y',
                  '4e-3', '--max-solve-time', '1e-9', '--json']) == 1
