@@ -95,23 +95,25 @@ class ReplaySummary:
     last_log: Any = None     # (log time, stamp) of the last wrench
     first_stamp_ns: Optional[int] = None
     last_stamp_ns: Optional[int] = None
-    max_p_max_pa: float = math.nan     # extremes over the rated states of the bag
-    min_s0: float = math.nan
+    max_p_max_pa: float = -math.inf    # extremes over the rated states of the bag
+    min_s0: float = math.inf
 
     def record(self, input_bag: Path) -> dict:
         """
         Return the run as JSON-ready values (None for none) for the life summary.
 
-        The turbine is the input bag's directory, as in a many-bag replay.
+        The turbine is the input bag's directory (:func:`turbine_of`): its name, and its
+        path to tell apart turbines of one name.
         """
-        input_bag = Path(input_bag).resolve()
-        return {'input': str(input_bag), 'turbine': input_bag.parent.name,
+        turbine = turbine_of(input_bag)
+        return {'input': str(Path(input_bag).resolve()), 'turbine': turbine.name,
+                'turbine_dir': str(turbine),
                 'wrenches_read': self.read, 'wrenches_solved': self.solved,
                 'wrenches_failed': self.failed,
                 'first_stamp_s': _seconds(self.first_stamp_ns),
                 'last_stamp_s': _seconds(self.last_stamp_ns),
-                'max_p_max_pa': None if math.isnan(self.max_p_max_pa) else self.max_p_max_pa,
-                'min_S0': None if math.isnan(self.min_s0) else self.min_s0}
+                'max_p_max_pa': None if math.isinf(self.max_p_max_pa) else self.max_p_max_pa,
+                'min_S0': None if math.isinf(self.min_s0) else self.min_s0}
 
     def line(self) -> str:
         """One-line summary for the terminal."""
@@ -119,6 +121,11 @@ class ReplaySummary:
         return (f'{self.read} wrenches read, {self.solved} solved, {self.failed} failed, '
                 f'{self.misalignments} misalignment samples, {self.elapsed:.2f} s, '
                 f'{rate:.0f} messages/s')
+
+
+def turbine_of(bag: Path) -> Path:
+    """Return the turbine of a bag: the directory it lies in (its bags are one stream)."""
+    return Path(bag).resolve().parent
 
 
 def _seconds(stamp_ns: Optional[int]) -> Optional[float]:
@@ -143,7 +150,7 @@ def replay(input_bag: Path, output_bag: Path, model: BearingModel,
     """
     Replay ``input_bag`` through the monitor and write ``output_bag``.
 
-    With ``table`` (a .csv path), also write one tidy row per wrench (tables.STREAM_COLUMNS).
+    With ``table`` (.csv or .parquet), also write one row per wrench (tables.STREAM_COLUMNS).
     Raises :class:`ReplayError` with a one-line reason; then no output exists under the
     target name (with ``partial``, what was solved is kept as ``<output>.partial``).
     """
@@ -223,9 +230,11 @@ def replay(input_bag: Path, output_bag: Path, model: BearingModel,
         raise ReplayError(f'{input_bag}: unreadable after {summary.read} wrench messages '
                           f'({type(read_error).__name__}: {read_error}){kept}')
     reader.close()
+    # The bag first: a stop between the two renames leaves a bag of this tool, which a re-run
+    # replaces, never a finished table beside a missing bag, which would block it.
+    _move_into_place(tmp, output_bag)
     if table is not None:
         os.replace(table_tmp, table)
-    _move_into_place(tmp, output_bag)
     shutil.rmtree(tmp_parent, ignore_errors=True)
     summary.elapsed = time.perf_counter() - t0
     return summary
@@ -362,10 +371,8 @@ def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_to
                 summary.first_stamp_ns = wrench.stamp_ns
             summary.last_stamp_ns = wrench.stamp_ns
             if outcome.life is not None:
-                summary.max_p_max_pa = max(summary.max_p_max_pa, outcome.life.p_max_pa) \
-                    if not math.isnan(summary.max_p_max_pa) else outcome.life.p_max_pa
-                summary.min_s0 = min(summary.min_s0, outcome.life.S0) \
-                    if not math.isnan(summary.min_s0) else outcome.life.S0
+                summary.max_p_max_pa = max(summary.max_p_max_pa, outcome.life.p_max_pa)
+                summary.min_s0 = min(summary.min_s0, outcome.life.S0)
             if next_life[0] is None:
                 next_life[0] = wrench.stamp_ns + int(life_period_s * 1e9)
             elif wrench.stamp_ns >= next_life[0]:      # every life_period_s of bag time

@@ -36,7 +36,7 @@ from .core import (BearingModel, ConfigError, InputError, load_config, LoadCase,
 from .core.life import LifeModel
 from .damage import (life_summary_files, load_state, save_state, StateFileError,
                      write_life_summary)
-from .report import format_life, format_table
+from .report import format_life, format_table, format_turbine
 from .settings import BY_NAME, monitor_settings, MonitorSettings
 from .tables import (duty_cycle, DUTY_SHARES, LIFE_COLUMNS, life_row, parquet_module,
                      read_cases, RowTable, SUMMARY_COLUMNS, summary_row, TABLE_SUFFIXES,
@@ -194,7 +194,7 @@ def _run_fleet(model: BearingModel, args) -> int:
                              'its damage state and (with --tables) its table beside it')
     if args.partial:
         raise UsageError('--partial is for one bag')
-    workers = os.cpu_count() or 1 if args.workers is None else args.workers
+    workers = (os.cpu_count() or 1) if args.workers is None else args.workers
     if workers < 1:
         raise UsageError(f'--workers must be at least 1, not {workers}')
     missing = [str(bag) for bag in args.input if not bag.exists()]
@@ -232,14 +232,8 @@ def _run_summary(args) -> int:
     if not rows:
         raise UsageError(f'{args.outdir}: no <bag>_life.json of tdirb replay here')
     for row in rows:
-        if row['scope'] != 'turbine':
-            continue
-        p_max, s0, span = row['max_p_max_pa'], row['min_S0'], row['span_h']
-        print(f"{row['turbine']}: {row['first_utc']} .. {row['last_utc']} "
-              f"({'-' if span is None else f'{span:.2f}'} h), {row['wrenches_solved']} solved, "
-              f"{row['wrenches_failed']} failed, max p_max "
-              f"{'-' if p_max is None else f'{p_max / 1e6:.0f} MPa'}, min S0 "
-              f"{'-' if s0 is None else f'{s0:.2f}'}, damage {row['damage_cumulative']:.4g}")
+        if row['scope'] == 'turbine':
+            print(format_turbine(row))
     write_summary(target, rows)
     print(f'tdirb summary: {sum(r["scope"] == "bag" for r in rows)} bags -> {target}',
           file=sys.stderr)

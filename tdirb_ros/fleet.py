@@ -39,7 +39,7 @@ from typing import Callable, Dict, List, Optional
 from rosbags.rosbag2 import Reader
 
 from .atomic import atomic_path
-from .bag_replay import replay, ReplayError, written_by_replay
+from .bag_replay import replay, ReplayError, turbine_of, written_by_replay
 from .damage import life_summary_files, load_state, save_state, StateFileError, \
     write_life_summary
 
@@ -89,7 +89,7 @@ def plan(inputs: List[Path], outdir: Path) -> List[List[BagJob]]:
         seen[bag.name] = bag
     groups: Dict[str, List[BagJob]] = {}
     for bag in inputs:
-        turbine = str(bag.resolve().parent)
+        turbine = str(turbine_of(bag))
         groups.setdefault(turbine, []).append(BagJob(bag, outdir / bag.name, turbine))
     return [sorted(jobs, key=lambda job: (_start_ns(job.bag), job.bag.name))
             for jobs in groups.values()]
@@ -208,10 +208,11 @@ def summarize(outdir: Path) -> List[dict]:
             run, cumulative = data['replay'], data['cumulative']
         except (OSError, ValueError, KeyError, TypeError) as err:
             raise ReplayError(f'{path}: not a life summary of tdirb replay ({err})') from err
-        bags.setdefault(run['turbine'], []).append(
+        bags.setdefault(run['turbine_dir'], []).append(
             {'run': run, 'cumulative': cumulative, 'bag': path.name[:-len('_life.json')]})
     rows = []
-    for turbine, items in sorted(bags.items()):
+    for _, items in sorted(bags.items()):
+        turbine = items[0]['run']['turbine']
         items.sort(key=lambda item: item['run']['first_stamp_s'] or math.inf)
         damage = unmonitored = 0.0
         for item in items:

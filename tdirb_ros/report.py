@@ -76,3 +76,15 @@ def format_table(result: SolveResult) -> str:
                          f'{result.max_pressure[i, j] / 1e6:6.0f}')
         lines.append(f'{j:3d} {math.degrees(psi):8.1f} |  {cells[0]} |  {cells[1]}')
     return '\n'.join(lines) + '\n'
+
+
+def format_turbine(row: dict) -> str:
+    """One line for a turbine row of ``tdirb summary`` (fleet.SUMMARY_COLUMNS, None = none)."""
+    def shown(value, text):
+        return '-' if value is None else text(value)
+    return (f"{row['turbine']}: {row['first_utc']} .. {row['last_utc']} "
+            f"({shown(row['span_h'], lambda v: f'{v:.2f}')} h), "
+            f"{row['wrenches_solved']} solved, {row['wrenches_failed']} failed, max p_max "
+            f"{shown(row['max_p_max_pa'], lambda v: f'{v / 1e6:.0f} MPa')}, min S0 "
+            f"{shown(row['min_S0'], lambda v: f'{v:.2f}')}, "
+            f"damage {row['damage_cumulative']:.4g}")

@@ -304,6 +304,19 @@ def parquet_module():
     return parquet
 
 
+def _as_bool(cell) -> bool:
+    return cell is True or cell == 'True'
+
+
+def _cast(name: str):
+    """Return the Python type a Parquet cell of column ``name`` is converted with."""
+    if name in TEXT_COLUMNS:
+        return str
+    if name in BOOL_COLUMNS:
+        return _as_bool
+    return int if name in INT_COLUMNS or name.endswith('loaded_rollers') else float
+
+
 class RowTable:
     """
     Rows of ``columns`` into ``path`` as CSV, or as Parquet when ``kind`` is '.parquet'.
@@ -313,29 +326,21 @@ class RowTable:
     """
 
     def __init__(self, path: Path, kind: str, columns=STREAM_COLUMNS):
-        self._path, self._rows, self._writer, self._columns = path, [], None, columns
+        self._path, self._rows, self._columns = path, [], columns
+        self._csv = self._writer = None
         if kind == '.parquet':
             parquet = parquet_module()
             import pyarrow as pa
-            self._schema = pa.schema([(name, self._arrow_type(pa, name))
-                                      for name in columns])
-            self._pa = pa
+            arrow = {str: pa.string(), _as_bool: pa.bool_(), int: pa.int64(),
+                     float: pa.float64()}
+            self._casts = {name: _cast(name) for name in columns}
+            self._schema = pa.schema([(name, arrow[self._casts[name]]) for name in columns])
+            self._table = pa.table
             self._writer = parquet.ParquetWriter(str(path), self._schema)
-            self._csv = None
         else:
             self._handle = open(path, 'w', newline='', encoding='utf-8')
             self._csv = csv.DictWriter(self._handle, columns)
             self._csv.writeheader()
-
-    @staticmethod
-    def _arrow_type(pa, name):
-        if name in TEXT_COLUMNS:
-            return pa.string()
-        if name in BOOL_COLUMNS:
-            return pa.bool_()
-        if name in INT_COLUMNS or name.endswith('loaded_rollers'):
-            return pa.int64()
-        return pa.float64()
 
     def write(self, row: dict) -> None:
         """Add one row (a dict of the columns, cells as :func:`stream_row` makes them)."""
@@ -350,14 +355,10 @@ class RowTable:
         if not self._rows:
             return
         columns = {}
-        for name in self._columns:
-            kind = self._schema.field(name).type
-            cast = str if kind == self._pa.string() else (
-                (lambda v: v is True or v == 'True') if kind == self._pa.bool_() else
-                int if kind == self._pa.int64() else float)
+        for name, cast in self._casts.items():
             cells = (row.get(name, '') for row in self._rows)     # missing: empty, as in CSV
             columns[name] = [None if cell == '' else cast(cell) for cell in cells]
-        self._writer.write_table(self._pa.table(columns, schema=self._schema))
+        self._writer.write_table(self._table(columns, schema=self._schema))
         self._rows = []
 
     def close(self) -> None:
