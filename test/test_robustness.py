@@ -20,14 +20,13 @@ import numpy as np
 import pytest
 
 from tdirb_ros.core import BearingConfig, BearingModel, LoadCase, SolverOptions, SolveStatus
+from tdirb_ros.core import newton
 from tools.robustness import CELLS, outer_ring_imbalance, random_cases, sweep
 
 CASES_PER_CELL = 12
-# The worst cold solve of a sweep, in whole-bearing evaluations (machine-free). A bearing with
-# 100 um or more of play is solved without it first and the play opened in steps: each step
-# is a warm solve of its own, so those cells get a larger bound (measured: 368 at most).
+# The worst cold solve of a sweep, in whole-bearing evaluations (machine-free), for every cell,
+# play included (the bench's 200-case cells: at most 244).
 MAX_EVALUATIONS = 300
-MAX_EVALUATIONS_WITH_PLAY = 450
 
 
 @pytest.mark.parametrize('prescribed', [False, True], ids=['free', 'prescribed'])
@@ -37,8 +36,7 @@ def test_seeded_sweep_converges_balanced_and_bounded(name, overrides, prescribed
     assert stats.failed == 0, stats.statuses
     # The outer-ring check (C5) holds on every solve: 1e-5 of F_ref.
     assert max(stats.imbalance) <= 1e-5
-    play = overrides.get('raceway_clearance_m', 0.0) >= 100e-6
-    assert max(stats.evaluations) <= (MAX_EVALUATIONS_WITH_PLAY if play else MAX_EVALUATIONS)
+    assert max(stats.evaluations) <= MAX_EVALUATIONS
 
 
 LIGHT = [{'fz': 1e3}, {'fx': 1e3}, {'fy': 1e3}, {'my': 1e3}, {'fz': 1.0}, {'fx': 1.0},
@@ -91,6 +89,27 @@ def test_the_reported_examples_converge(overrides, loads, tilts):
     model = BearingModel(BearingConfig().with_overrides(overrides))
     r = model.solve(LoadCase(loads, (None, None, None) + (tilts or (None, None))))
     assert r.status is SolveStatus.CONVERGED and r.evaluations <= 60
+
+
+HELD_TILTS = [  # a light roller whose moment balances only between two slices
+    ({}, (337681.1113863534, 149197.34414497757, -69663.07357422647, -77402.26017098861,
+          340047.05394677405), None),
+    ({}, (307332.1, 176320.2, 107734.4, 0.0, 0.0), (1.5425e-4, -3.0076e-3)),
+    ({'crown_profile': 'flat'}, (777082.8, 222885.0, 149489.2, 0.0, 0.0), (1.9117e-3, -1.6408e-3)),
+    ({'slices': 10}, (438021.1, 51716.6, 53355.4, 0.0, 0.0), (2.5096e-3, 6.170e-4)),
+]
+
+
+@pytest.mark.parametrize('overrides, loads, tilts', HELD_TILTS)
+def test_held_tilts_are_balanced_by_the_tilt_search(overrides, loads, tilts, monkeypatch):
+    model = BearingModel(BearingConfig().with_overrides(overrides))
+    case = LoadCase(loads, (None, None, None) + (tilts or (None, None)))
+    r = model.solve(case)
+    assert r.status is SolveStatus.CONVERGED and r.evaluations <= 100
+    assert outer_ring_imbalance(model, r) <= 1e-5
+    # Without the search these end with a held moment beyond the budget: the case needs it.
+    monkeypatch.setattr(newton, 'MAX_BALANCES', 0)
+    assert model.solve(case).status is SolveStatus.UNRESOLVED_ROLLERS
 
 
 def test_the_first_example_matches_an_independent_solver():

@@ -45,6 +45,9 @@ RING_STEP_LIMITS = np.array([0.05, 0.05, 0.05, 5e-4, 5e-4])
 TRUST_MIN, TRUST_MAX = 0.05, 32.0
 # Ring line-search halvings before the nested Newton takes the smallest step anyway.
 RING_HALVINGS = 10
+# A rough run (a start for the fast path) halves fewer times: its trials balance rollers
+# loosely, so a good step often fails the test and more halvings only add roller work.
+ROUGH_HALVINGS = 4
 # Smallest roller reach when the nested Newton's predictor is clipped to the ring motion [mm].
 NESTED_ROLLER_REACH = 1e-6
 # The fast path may step 8x as far as the nested Newton at trust 1: a warm start is near.
@@ -71,6 +74,10 @@ SMALL_ROLLER_RESIDUAL = 5e-6
 # itself looks like being stuck.
 LOCK_AFTER = 3
 LOCK_BELOW = 1e-3
+# Held tilts beyond the budget are balanced by a search at most MAX_BALANCES times per fast
+# run, each to BALANCED_SHARE of the budget.
+MAX_BALANCES = 3
+BALANCED_SHARE = 0.1
 # Stall rule of the nested Newton: the residual fell by less than 1 - STALL_RATIO over
 # STALL_SPAN iterations while below STALL_BELOW (edge rollers flipping contact state).
 STALL_SPAN = 5
@@ -252,6 +259,7 @@ def fast_newton(rollers: RollerSolver, loads, free, delta, w, target, opts: Solv
     history = []
     locked = np.zeros(w.shape[0], dtype=bool)
     previous_err = None
+    balances = 0
     r_g = loads + cm.ring_force(ev)
     err = max_abs(r_g * sc.inverse)
     fixed = np.where(free, 0.0, target - delta)            # prescription still to reach
@@ -279,8 +287,22 @@ def fast_newton(rollers: RollerSolver, loads, free, delta, w, target, opts: Solv
             if unbalanced <= budget:
                 return Attempt(delta, w, SolveStatus.CONVERGED, it, it, err, ev)
             if not unconverged.any():
-                # Only held tilts are left unbalanced, beyond the budget: iterating cannot help.
-                return Attempt(delta, w, SolveStatus.UNRESOLVED_ROLLERS, it, it, err, ev)
+                # Only held tilts are left unbalanced, beyond the budget: find their balanced
+                # tilts by a bracketing search (the ring held), then go on from there.
+                if balances == MAX_BALANCES:
+                    return Attempt(delta, w, SolveStatus.UNRESOLVED_ROLLERS, it, it, err, ev)
+                balances += 1
+                idx = np.flatnonzero(locked)
+                w_b, ev_b, _ = rollers.balance_held_tilts(
+                    idx, cm.u(delta)[idx], w[idx], sc.roller_tolerance,
+                    BALANCED_SHARE * budget * g.r_c / idx.size)
+                w = w.copy()
+                w[idx] = w_b
+                ev = ev.subset(np.arange(w.shape[0]))      # a copy: ``ev`` may be a cache's
+                ev.take(idx, ev_b)
+                r_g = loads + cm.ring_force(ev)
+                err = max_abs(r_g * sc.inverse)
+                continue
         heavy_left = float(roller_err[unconverged & ~small].sum())
         history.append((err, heavy_left))
         # Give up when neither the ring residual nor the heavy rollers' residual falls any more
@@ -414,7 +436,7 @@ def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOpti
         dw = clip_to_ring(du, dw, NESTED_ROLLER_REACH, half_length=0.5 * g.l_we)
         alpha = 1.0
         accepted = False
-        for _ in range(RING_HALVINGS):                       # Armijo on the max-norm
+        for _ in range(ROUGH_HALVINGS if rough else RING_HALVINGS):  # Armijo on the max-norm
             trial = ring_state(delta + alpha * step, w + alpha * dw, err)
             if _l2(trial[2], sc.inverse) <= (1.0 - ARMIJO * alpha) * _l2(r_g, sc.inverse):
                 accepted = True

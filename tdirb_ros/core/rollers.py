@@ -52,6 +52,11 @@ ROLLER_TRUST_MAX = 64.0
 MAX_HALVINGS = 12
 # Armijo sufficient-decrease factor of the roller and ring line searches.
 ARMIJO = 1e-4
+# Balancing a held tilt: roller iterations per trial tilt, doublings of the search for a
+# bracket (from 1/16 of the tilt step limit up to 256 times it) and false-position steps.
+BALANCE_ITERATIONS = 30
+TILT_DOUBLINGS = 13
+TILT_SEARCH_STEPS = 40
 # Re-solves of the active-set step before its predicted contact set must have settled.
 ACTIVE_SET_SOLVES = 4
 
@@ -138,7 +143,7 @@ class RollerSolver:
 
     # ------------------------------------------------------------------ roller Newton
     def equilibrate(self, u, w, tol, max_iterations, load_floor=0.0, frozen=None,
-                    locked=None, lock_below=0.0):
+                    locked=None, lock_below=0.0, rs=None):
         """
         Damped Newton on all rollers at once for a fixed ring motion u.
 
@@ -154,6 +159,8 @@ class RollerSolver:
         ``frozen`` (n,) bool are left where they are; rollers on which no descent is found
         either way are added to it.
 
+        ``rs`` is the roller set of ``u`` and ``w`` (default: every roller).
+
         Returns (w, ev, ok, frozen, locked, iterations): ``ok`` is False when some roller hit
         the iteration cap; ``ev`` holds tangents at the returned w.
         """
@@ -162,7 +169,7 @@ class RollerSolver:
         frozen = np.zeros(n, dtype=bool) if frozen is None else frozen.copy()
         locked = np.zeros(n, dtype=bool) if locked is None else locked.copy()
         floor = max(10.0 * tol, load_floor)
-        rs = cm.rollers
+        rs = cm.rollers if rs is None else rs
         w = w.copy()
         ev = cm.evaluate(rs, u - w, w)
         trust = np.ones(n)
@@ -227,6 +234,75 @@ class RollerSolver:
         err = self.error(ev, locked)
         active = (err > tol) & (ev.q_i + ev.q_o + ev.q_f >= floor) & ~frozen
         return w, ev, not active.any(), frozen, locked, max_iterations
+
+    def balance_held_tilts(self, idx, u, w, tol, moment_tol):
+        """
+        Find the tilt at which rollers ``idx``, whose tilt is held, balance their moment too.
+
+        Such a roller's moment changes sign in a narrow window of tilt where a raceway contact
+        moves from one slice to the next (two slices loaded); Newton steps jump over it. A
+        bracketing search on the tilt does not: at each trial tilt the forces are balanced
+        (the tilt held) and the moment residual is read. Returns (w (k, 3), ev, balanced (k,)
+        bool: the moment residual below ``moment_tol`` [N mm]).
+        """
+        rs = self.contact.rollers.subset(idx)
+        held = np.ones(idx.size, dtype=bool)
+
+        def moment(tilt, w_in):
+            w_t = w_in.copy()
+            w_t[:, 2] = tilt
+            w_t, ev, _, _, _, _ = self.equilibrate(u, w_t, tol, BALANCE_ITERATIONS,
+                                                   locked=held, rs=rs)
+            return w_t, ev, ev.r[:, 2]
+
+        w0, ev0, f0 = moment(w[:, 2], w)
+        direction = -np.sign(f0 * ev0.a[:, 2, 2])
+        direction[direction == 0.0] = 1.0
+        lo, f_lo, w_lo = w0[:, 2].copy(), f0.copy(), w0.copy()
+        hi, f_hi, w_hi = lo.copy(), f_lo.copy(), w_lo.copy()
+        found = np.sign(f0) == 0.0
+        for sweep in (1.0, -1.0):
+            reach = ROLLER_STEP_RAD / 16.0
+            base, f_base, w_base = lo.copy(), f_lo.copy(), w_lo.copy()
+            for _ in range(TILT_DOUBLINGS):
+                if found.all():
+                    break
+                tilt = base + sweep * direction * reach
+                w_t, _, f_t = moment(tilt, w_base)
+                crossed = ~found & (np.sign(f_t) != np.sign(f_base))
+                hi[crossed], f_hi[crossed], w_hi[crossed] = tilt[crossed], f_t[crossed], \
+                    w_t[crossed]
+                lo[crossed], f_lo[crossed], w_lo[crossed] = base[crossed], f_base[crossed], \
+                    w_base[crossed]
+                found |= crossed
+                go = ~found
+                base[go], f_base[go], w_base[go] = tilt[go], f_t[go], w_t[go]
+                reach *= 2.0
+            if found.all():
+                break
+        w_best, ev_best, f_best = w0, ev0, f0
+        side = np.zeros(idx.size)
+        for _ in range(TILT_SEARCH_STEPS):
+            # Illinois false position: the bracket shrinks from both sides.
+            tilt = np.where(found, (lo * f_hi - hi * f_lo) / np.where(f_hi != f_lo, f_hi - f_lo,
+                                                                      1.0), lo)
+            w_t, ev_t, f_t = moment(tilt, np.where(found[:, None], w_lo, w0))
+            better = found & (np.abs(f_t) < np.abs(f_best))
+            w_best = np.where(better[:, None], w_t, w_best)
+            f_best = np.where(better, f_t, f_best)
+            ev_best.take(np.nonzero(better)[0], ev_t.subset(better))
+            if (np.abs(f_best[found]) <= moment_tol).all():
+                break
+            # Illinois false position: the end kept twice in a row has its value halved.
+            to_hi = found & (np.sign(f_t) == np.sign(f_hi))
+            to_lo = found & ~to_hi
+            hi, f_hi = np.where(to_hi, tilt, hi), np.where(to_hi, f_t, f_hi)
+            lo, f_lo = np.where(to_lo, tilt, lo), np.where(to_lo, f_t, f_lo)
+            w_lo = np.where(to_lo[:, None], w_t, w_lo)
+            f_lo = np.where(to_hi & (side == -1), 0.5 * f_lo, f_lo)
+            f_hi = np.where(to_lo & (side == 1), 0.5 * f_hi, f_hi)
+            side = np.where(to_hi, -1, np.where(to_lo, 1, side))
+        return w_best, ev_best, np.abs(f_best) <= moment_tol
 
     def active_set_direction(self, rs: RollerSet, u, w, a, r):
         """

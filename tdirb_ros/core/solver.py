@@ -251,17 +251,20 @@ class BearingModel:
         """
         Solve a bearing with play by solving it without, then opening the play in steps.
 
-        Without play every loaded roller touches from the start and the cold solve is robust.
-        From there the whole play is tried at once (the first-order prediction, then a brief
-        cold hand-off); else it is opened in steps, each a warm fast solve from the prediction
-        of the one before, halved when it fails. Returns (the attempt at the full clearance or
-        None, and when that is None the prediction at full clearance from the widest play
-        solved).
+        Without play every loaded roller touches from the start and the cold solve is robust;
+        it runs to COLD_HANDOFF only (the play moves the solution further than the rest of
+        the way). From there the whole play is tried at once (the first-order prediction,
+        then a brief cold hand-off); else it is opened in steps, each a brief cold hand-off
+        from the prediction of the one before, halved when it fails. Returns (the attempt at
+        the full clearance or None, and when that is None the prediction at full clearance
+        from the widest play solved).
         """
         play = self.geometry.clearance
         with self.contact.clearance(0.0):
-            out, rough_failed = self._cold_handoff(loads, free, *cold_start(
-                self.rollers, loads, free, prescribed, take_up_play=False), opts, t0)
+            # Rough only: the play changes the solution far more than the rest of the way.
+            out = self._rough(loads, free, *cold_start(self.rollers, loads, free, prescribed,
+                                                       take_up_play=False), opts, t0)
+            rough_failed = not out.status.converged
             log.count(out)
             if rough_failed and free[3:].any():            # as strategy 3b, without play
                 out = self._tilts_held_first(loads, free, prescribed, opts, t0, log,
@@ -271,8 +274,8 @@ class BearingModel:
         # First the whole play at once: the exact first-order prediction, then the cold
         # hand-off from there, briefly (it lands most cases in a few iterations); else steps.
         delta, w = self._play_predictor(out, loads, free, play)
-        direct, _ = self._cold_handoff(loads, free, delta, w, dataclasses.replace(
-            opts, max_iterations=DIRECT_PLAY_ITERATIONS), t0)
+        brief = dataclasses.replace(opts, max_iterations=DIRECT_PLAY_ITERATIONS)
+        direct, _ = self._cold_handoff(loads, free, delta, w, brief, t0)
         log.count(direct)
         if direct.status.converged:
             return direct, None
@@ -283,7 +286,7 @@ class BearingModel:
             trial_share = min(1.0, opened + step)
             delta, w = self._play_predictor(out, loads, free, (trial_share - opened) * play)
             with self.contact.clearance(trial_share * play):
-                trial = fast_newton(self.rollers, loads, free, delta, w, target, opts)
+                trial, _ = self._cold_handoff(loads, free, delta, w, brief, t0)
             log.count(trial)
             if trial.status.converged:
                 out, opened, step = trial, trial_share, min(2.0 * step, 1.0)
@@ -311,10 +314,7 @@ class BearingModel:
         Returns (the attempt, whether the nested part itself failed: then a nested run from
         the same start would repeat it).
         """
-        rough = nested_newton(self.rollers, loads, free, delta, w, SolverOptions(
-            max_iterations=opts.max_iterations, tolerance=COLD_HANDOFF,
-            stall_tolerance=COLD_HANDOFF, max_roller_iterations=opts.max_roller_iterations,
-            max_time_s=opts.max_time_s), t0, PERSISTENT_FREEZE_BELOW, rough=True)
+        rough = self._rough(loads, free, delta, w, opts, t0)
         if not rough.status.converged:
             return rough, True
         out = fast_newton(self.rollers, loads, free, rough.delta, rough.w, delta, opts,
@@ -322,6 +322,13 @@ class BearingModel:
         return out._replace(iterations=out.iterations + rough.iterations,
                             roller_iterations=out.roller_iterations
                             + rough.roller_iterations), False
+
+    def _rough(self, loads, free, delta, w, opts, t0):
+        """Nested Newton from ``(delta, w)`` to the ring residual COLD_HANDOFF only."""
+        return nested_newton(self.rollers, loads, free, delta, w, SolverOptions(
+            max_iterations=opts.max_iterations, tolerance=COLD_HANDOFF,
+            stall_tolerance=COLD_HANDOFF, max_roller_iterations=opts.max_roller_iterations,
+            max_time_s=opts.max_time_s), t0, PERSISTENT_FREEZE_BELOW, rough=True)
 
     def ring_residual(self, delta_si: Sequence[float], loads_si: Sequence[float] = (0,) * 5,
                       start: Optional[SolveState] = None):
