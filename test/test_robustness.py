@@ -54,6 +54,26 @@ def test_light_loads_converge_in_milliseconds_of_work(paper_model, loads):
     assert outer_ring_imbalance(paper_model, r) <= 1e-5
 
 
+FLOATING_ROLLERS_N = 0.1
+LIGHT_WITH_PLAY = [{'fz': 1e3}, {'fx': 1e3}, {'fy': 1e3}, {'my': 1e3}, {'fz': 1.0}, {'fx': 1.0}]
+
+
+@pytest.mark.parametrize('play', [100e-6, 200e-6], ids=['100um', '200um'])
+@pytest.mark.parametrize('loads', LIGHT_WITH_PLAY, ids=[str(kw) for kw in LIGHT_WITH_PLAY])
+def test_light_loads_with_play_converge_from_a_heavier_load(loads, play):
+    # From cold these ran into the time bound (1-2 thousand evaluations); the ring floats in
+    # its play on a few barely touching rollers. Solved at 10 kN first, the load lowered.
+    model = BearingModel(BearingConfig().with_overrides({'raceway_clearance_m': play}))
+    r = model.solve(LoadCase.from_components(**loads), options=SolverOptions(max_time_s=5.0))
+    assert r.converged, r.status
+    assert r.evaluations <= 150
+    # The rollers floating in the play hand their vanishing regularisation k_reg w (1e-3 N/mm
+    # times their rest-pose motion) to the inner ring only: measured 0.036 N at 100 um and
+    # 0.072 N at 200 um, up to 7e-5 of F_ref = 1 kN; 0.1 N is allowed beside 1e-5 F_ref.
+    f_ref = 1e3
+    assert outer_ring_imbalance(model, r) <= 1e-5 + FLOATING_ROLLERS_N / f_ref
+
+
 def test_zero_load_from_a_warm_start_is_the_unloaded_bearing(paper_model):
     # A warm chain down to zero once kept 29 rollers per row at ~89 N (a self-stressed state
     # of the friction law); a cold solve gives 0.

@@ -58,6 +58,12 @@ DIRECT_PLAY_ITERATIONS = 10
 # A bearing with play is solved without it first; the play is then opened in steps, halved on
 # a failure down to this share of the clearance (then the other strategies take over).
 MIN_PLAY_STEP = 1.0 / 64.0
+# A bearing with play under a load below this (N; the largest of |F| and |M| / r_C) is first
+# solved at this load and the load then lowered: light radial loads with 100 um of play ran
+# into the time bound from cold and converge from here (measured).
+PLAY_LIGHT_LOAD = 10e3
+# Lowering that load: the smallest step still tried, in decades.
+MIN_DECADE_STEP = 1.0 / 16.0
 # Released tilts: the smallest share of the moment still tried in one step.
 MIN_MOMENT_STEP = 1.0 / 32.0
 # The predictor across a step of the clearance may move the ring this far (mm, rad): a play
@@ -152,12 +158,22 @@ class BearingModel:
                                            cache, opts, CONTINUATION_PARTS))
         cold = cold_start(self.rollers, loads, free, prescribed) if previous is not None \
             else (delta, w)
+        nearest = None
         if self.geometry.clearance > 0.0 and not settled():
-            # 2. A bearing with play: solved without it, then the play opened in steps.
-            opened, nearest = self._open_play(loads, free, prescribed, delta, opts, t0, log)
-            if opened is not None:
-                out = log.add(opened)
-            elif nearest is not None:
+            # 2. A bearing with play: solved without it, then the play opened in steps; under a
+            # light load first at a heavier one, which is then lowered.
+            measure = max(float(np.linalg.norm(loads[:3])),
+                          float(np.linalg.norm(loads[3:])) / self.geometry.r_c)
+            if 0.0 < measure < PLAY_LIGHT_LOAD:
+                lowered = self._lowered_load(loads, free, prescribed, delta, opts, t0, log,
+                                             PLAY_LIGHT_LOAD / measure)
+                if lowered is not None:
+                    out = log.add(lowered)
+            if not settled():
+                opened, nearest = self._open_play(loads, free, prescribed, delta, opts, t0, log)
+                if opened is not None:
+                    out = log.add(opened)
+            if not settled() and nearest is not None:
                 out = self._nested(loads, free, nearest, PERSISTENT_FREEZE_BELOW, delta, opts,
                                    t0, log)[0]
         rough_failed = exhausted = False
@@ -295,6 +311,41 @@ class BearingModel:
         if opened == 1.0:
             return out, None
         return None, self._play_predictor(out, loads, free, (1.0 - opened) * play)
+
+    def _lowered_load(self, loads, free, prescribed, target, opts, t0, log, factor):
+        """
+        Solve a light load on a bearing with play from ``factor`` times the load, lowered.
+
+        Under a light load the ring floats in its play on a few barely touching rollers, and
+        the cold strategies creep. At PLAY_LIGHT_LOAD the case is robust; from its solution
+        the load goes down in steps of up to a decade (halved when one fails), each a warm fast
+        solve with the friction mobilisation of its own load. Returns the attempt at the load
+        itself, or None.
+        """
+        def own_friction(scale):        # each load with its own friction mobilisation
+            f_ref = scales(self.rollers, loads * scale, free).f_ref
+            return self.contact.mobilised_friction(self.contact.light_load_mobilisation(f_ref))
+
+        with own_friction(factor):
+            out, _ = self._open_play(loads * factor, free, prescribed, target, opts, t0, log)
+        if out is None:
+            return None
+        decades = math.log10(factor)
+        lowered, step = 0.0, 1.0
+        while lowered < decades and step >= MIN_DECADE_STEP:
+            if opts.max_time_s is not None and time.perf_counter() - t0 > opts.max_time_s:
+                return None
+            trial_lowered = min(decades, lowered + step)
+            scale = 10.0 ** (decades - trial_lowered) if trial_lowered < decades else 1.0
+            with own_friction(scale):
+                trial = fast_newton(self.rollers, loads * scale, free, out.delta, out.w, target,
+                                    opts)
+            log.count(trial)
+            if trial.status.converged:
+                out, lowered, step = trial, trial_lowered, min(2.0 * step, 1.0)
+            else:
+                step *= 0.5
+        return out if lowered == decades else None
 
     def _play_predictor(self, out, loads, free, more_play):
         """First-order change of the solution ``out`` when the clearance grows by ``more_play``."""
