@@ -20,7 +20,7 @@ setup(
     install_requires=['numpy>=1.26,<3', 'PyYAML>=6.0,<7',
                       'rosbags>=0.11.9,<0.12', 'matplotlib>=3.8,<4', 'setuptools'],
     # Optional: Parquet tables (`tdirb replay --table FILE.parquet`); CSV needs nothing.
-    extras_require={'parquet': ['pyarrow>=14']},
+    extras_require={'parquet': ['pyarrow>=14'], 'fleet': ['distributed>=2024.1']},
     zip_safe=True,
     maintainer='tdirb_ros maintainers',
     maintainer_email='maintainers@tdirb-ros.invalid',

@@ -152,6 +152,11 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument('--workers', type=int, metavar='N',
                         help='worker processes for several bags (default: the cores, '
                              f'{os.cpu_count()} here)')
+    replay.add_argument('--scheduler', metavar='ADDRESS',
+                        help='with several bags: run them on the Dask distributed cluster at '
+                             'ADDRESS (e.g. tcp://10.0.0.5:8786; pip install '
+                             '"tdirb_ros[fleet]"); every worker must see the bags and OUTDIR '
+                             'at the same paths')
     replay.add_argument('--tables', action='store_true',
                         help='with several bags: write OUTDIR/<bag>_wrenches.csv for each '
                              '(the --table layout)')

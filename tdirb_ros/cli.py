@@ -140,7 +140,7 @@ def _run_solve(model: BearingModel, args) -> int:
 
 # --------------------------------------------------------------------------- replay, play, plot
 def _run_replay(model: BearingModel, args) -> int:
-    if len(args.input) > 1 or args.workers is not None:
+    if len(args.input) > 1 or args.workers is not None or args.scheduler is not None:
         return _run_fleet(model, args)
     if args.tables:
         raise UsageError('--tables is for several bags; for one bag use --table FILE.csv')
@@ -186,7 +186,7 @@ def _run_replay(model: BearingModel, args) -> int:
 
 
 def _run_fleet(model: BearingModel, args) -> int:
-    from .fleet import plan, replay_fleet
+    from .fleet import plan, replay_fleet, replay_on_cluster
     for option in ('damage_state', 'damage_state_out', 'table'):
         if getattr(args, option) is not None:
             flag = '--' + option.replace('_', '-')
@@ -194,6 +194,9 @@ def _run_fleet(model: BearingModel, args) -> int:
                              'its damage state and (with --tables) its table beside it')
     if args.partial:
         raise UsageError('--partial is for one bag')
+    if args.scheduler is not None and args.workers is not None:
+        raise UsageError('--workers is for local processes; with --scheduler the cluster '
+                         'has its own workers')
     workers = (os.cpu_count() or 1) if args.workers is None else args.workers
     if workers < 1:
         raise UsageError(f'--workers must be at least 1, not {workers}')
@@ -210,9 +213,14 @@ def _run_fleet(model: BearingModel, args) -> int:
 
     def show(report):
         print(f'tdirb replay: {report.outcome} {report.bag}: {report.text}', file=sys.stderr)
-    reports = replay_fleet(plan(list(args.input), args.output), model, settings,
-                           workers=workers, overwrite=args.overwrite, tables=args.tables,
-                           options=options, report=show)
+    common = {'overwrite': args.overwrite, 'tables': args.tables, 'options': options,
+              'report': show}
+    groups = plan([bag.resolve() for bag in args.input], args.output.resolve())
+    if args.scheduler is not None:
+        reports = replay_on_cluster(groups, model, settings, scheduler=args.scheduler,
+                                    **common)
+    else:
+        reports = replay_fleet(groups, model, settings, workers=workers, **common)
     counts = {k: sum(r.outcome == k for r in reports) for k in ('done', 'skipped', 'failed')}
     print(f'tdirb replay: {len(reports)} bags: {counts["done"]} done, {counts["skipped"]} '
           f'skipped (complete), {counts["failed"]} failed -> {args.output}', file=sys.stderr)

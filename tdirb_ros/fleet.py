@@ -43,6 +43,9 @@ from .bag_replay import replay, ReplayError, turbine_of, written_by_replay
 from .damage import life_summary_files, load_state, save_state, StateFileError, \
     write_life_summary
 
+# How long to wait for the scheduler of --scheduler before giving up.
+CONNECT_TIMEOUT_S = 30
+
 
 @dataclass(frozen=True)
 class BagJob:
@@ -185,6 +188,51 @@ def replay_fleet(groups: List[List[BagJob]], model, settings, *, workers: int,
         pool.shutdown(wait=True, cancel_futures=True)
         raise
     pool.shutdown()
+    return reports
+
+
+def distributed_module():
+    """Return ``dask.distributed``'s package, or raise ReplayError saying how to install it."""
+    try:
+        import distributed
+    except ImportError as err:
+        raise ReplayError('--scheduler needs Dask: pip install "tdirb_ros[fleet]"') from err
+    return distributed
+
+
+def replay_on_cluster(groups: List[List[BagJob]], model, settings, *, scheduler: str,
+                      overwrite: bool = False, tables: bool = False,
+                      options: Optional[dict] = None,
+                      report: Callable[[BagReport], None] = lambda r: None) -> List[BagReport]:
+    """
+    Replay every group as one task on the Dask distributed cluster at ``scheduler``.
+
+    The same work as :func:`replay_fleet`, one group (turbine) per task, so the damage chain
+    stays in one place. Every path must be one that every worker sees (a shared file system).
+    A task that fails (its worker died more often than the cluster retries it) costs only its
+    group: each of its bags is reported done (if complete) or failed, never missing.
+    """
+    distributed = distributed_module()
+    options = options or {}
+    reports: List[BagReport] = []
+    try:
+        client = distributed.Client(scheduler, timeout=CONNECT_TIMEOUT_S)
+    except (OSError, TimeoutError) as err:
+        raise ReplayError(f'no Dask scheduler at {scheduler}: {err}') from err
+    with client:
+        futures = {client.submit(replay_group, jobs, model, settings, overwrite, tables,
+                                 options, pure=False): jobs for jobs in groups}
+        for future in distributed.as_completed(futures):
+            try:
+                items = future.result()
+            except Exception as err:                 # the task's own error, or KilledWorker
+                items = [BagReport(job.bag, 'done', f'complete in {job.output}')
+                         if job.complete(tables) else
+                         BagReport(job.bag, 'failed', f'its cluster task failed: {err}')
+                         for job in futures[future]]
+            for item in items:
+                reports.append(item)
+                report(item)
     return reports
 
 

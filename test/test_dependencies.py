@@ -31,7 +31,7 @@ KNOWN = {
     'visualization_msgs': ('visualization_msgs', None),
 }
 # Optional extras: import name -> setup.py extras_require key (never in install_requires).
-OPTIONAL = {'pyarrow': 'parquet'}
+OPTIONAL = {'pyarrow': 'parquet', 'distributed': 'fleet'}
 
 
 def _imported():

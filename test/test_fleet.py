@@ -162,3 +162,24 @@ def test_summary_has_a_line_per_turbine_and_a_row_per_bag(tmp_path, turbines, ca
     assert main(['summary', str(out), '-o', str(out / fleet.SUMMARY_NAME)]) == 2
     assert main(['summary', str(out)]) == 0
     assert main(['summary', str(tmp_path / 'wt01')]) == 2
+
+
+def test_a_dask_cluster_gives_the_local_results(tmp_path, turbines, capsys, monkeypatch):
+    import distributed                     # the [fleet] extra: make test installs it
+    local, remote = tmp_path / 'local', tmp_path / 'remote'
+    assert main(['replay', *map(str, turbines), '-o', str(local), '--workers', '1',
+                 '--tables']) == 0
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host='127.0.0.1', dashboard_address=None) as cluster:
+        assert main(['replay', *map(str, turbines), '-o', str(remote), '--scheduler',
+                     cluster.scheduler_address, '--tables']) == 0
+    assert '3 done, 0 skipped' in capsys.readouterr().err
+    for name in ('a_late', 'b_early', 'c'):
+        assert _damage(remote / f'{name}_damage.json') == _damage(local / f'{name}_damage.json')
+        assert (remote / f'{name}_wrenches.csv').read_text() \
+            == (local / f'{name}_wrenches.csv').read_text()
+    # No scheduler there: one line, exit 2 (after the connect timeout, shortened here).
+    monkeypatch.setattr(fleet, 'CONNECT_TIMEOUT_S', 2)
+    assert main(['replay', *map(str, turbines), '-o', str(tmp_path / 'none'), '--scheduler',
+                 'tcp://127.0.0.1:1']) == 2
+    assert 'no Dask scheduler at tcp://127.0.0.1:1' in capsys.readouterr().err
