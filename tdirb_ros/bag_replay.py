@@ -447,18 +447,22 @@ def _move_into_place(tmp: Path, target: Path) -> None:
         os.replace(tmp, target)
 
 
-def terminal_progress(total: int):
-    """Return a progress callback drawing a bar on stderr, or None when it is not a TTY."""
+def terminal_progress(total: int, unit: str = 'wrenches', every: int = 50):
+    """
+    Return a progress callback drawing a bar on stderr, or None when it is not a TTY.
+
+    The callback takes the count done so far and redraws every ``every`` counts and at the end.
+    """
     if not sys.stderr.isatty():
         return None
     start = time.perf_counter()
 
     def show(done: int) -> None:
-        if done % 50 and done != total:
+        if done % every and done != total:
             return
         frac = done / total if total else 1.0
         bar = '#' * int(30 * frac)
         rate = done / max(time.perf_counter() - start, 1e-9)
-        sys.stderr.write(f'\r[{bar:<30}] {done}/{total} wrenches {rate:.0f}/s')
+        sys.stderr.write(f'\r[{bar:<30}] {done}/{total} {unit} {rate:.3g}/s')
         sys.stderr.flush()
     return show

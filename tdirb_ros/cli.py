@@ -211,16 +211,28 @@ def _run_fleet(model: BearingModel, args) -> int:
                'namespace': args.namespace, 'storage': args.storage,
                'speed_topic': args.speed_topic, 'life_period_s': args.life_period}
 
+    groups = plan([bag.resolve() for bag in args.input], args.output.resolve())
+    bar = terminal_progress(sum(map(len, groups)), unit='bags', every=1)
+    finished = []
+    if bar:
+        bar(0)
+
     def show(report):
-        print(f'tdirb replay: {report.outcome} {report.bag}: {report.text}', file=sys.stderr)
+        # One bar for the whole run (on a terminal), each bag's line printed above it.
+        print(('\r\x1b[K' if bar else '') + f'tdirb replay: {report.outcome} {report.bag}: '
+              f'{report.text}', file=sys.stderr)
+        finished.append(report)
+        if bar:
+            bar(len(finished))
     common = {'overwrite': args.overwrite, 'tables': args.tables, 'options': options,
               'report': show}
-    groups = plan([bag.resolve() for bag in args.input], args.output.resolve())
     if args.scheduler is not None:
         reports = replay_on_cluster(groups, model, settings, scheduler=args.scheduler,
                                     **common)
     else:
         reports = replay_fleet(groups, model, settings, workers=workers, **common)
+    if bar:
+        print(file=sys.stderr)
     counts = {k: sum(r.outcome == k for r in reports) for k in ('done', 'skipped', 'failed')}
     print(f'tdirb replay: {len(reports)} bags: {counts["done"]} done, {counts["skipped"]} '
           f'skipped (complete), {counts["failed"]} failed -> {args.output}', file=sys.stderr)

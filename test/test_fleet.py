@@ -18,6 +18,7 @@ import csv
 import dataclasses
 import json
 import os
+import pty
 import signal
 import subprocess
 import sys
@@ -183,3 +184,24 @@ def test_a_dask_cluster_gives_the_local_results(tmp_path, turbines, capsys, monk
     assert main(['replay', *map(str, turbines), '-o', str(tmp_path / 'none'), '--scheduler',
                  'tcp://127.0.0.1:1']) == 2
     assert 'no Dask scheduler at tcp://127.0.0.1:1' in capsys.readouterr().err
+
+
+def test_one_progress_bar_for_the_whole_run_on_a_terminal(tmp_path, turbines):
+    controller, terminal = pty.openpty()           # stderr a terminal, as for a user
+    proc = subprocess.Popen([sys.executable, '-m', 'tdirb_ros.cli', 'replay',
+                             *map(str, turbines), '-o', str(tmp_path / 'out'),
+                             '--workers', '1'], stderr=terminal)
+    os.close(terminal)
+    chunks = []
+    while True:
+        try:
+            chunk = os.read(controller, 4096)
+        except OSError:                            # the child closed its end
+            break
+        if not chunk:
+            break
+        chunks.append(chunk)
+    assert proc.wait(timeout=60) == 0
+    err = b''.join(chunks).decode()
+    assert err.count('] 0/3 bags') == 1 and err.count('] 3/3 bags') == 1
+    assert all(f'done {bag.resolve()}:' in err for bag in turbines)
