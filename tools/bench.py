@@ -165,11 +165,14 @@ def _replay_section():
     bundled = Path(__file__).resolve().parents[1] / 'bags' / 'paper_axial_sweep'
     steal = StealMeter()
     with tempfile.TemporaryDirectory() as tmp:
-        big = Path(tmp) / 'long_axial_sweep'
-        # 10 000 wrenches + 10 000 misalignments at 20 Hz (500 s), case (a)-type loads.
-        write_bag(big, paper_axial_sweep(seconds_per_step=500.0 / 22))
-        for label, bag in (('bags/paper_axial_sweep (bundled)', bundled),
-                           ('generated 20 000-message case (a) bag', big)):
+        # Case (a)-type loads at 20 Hz, as many wrenches as misalignments: 1 000, 10 000 and
+        # 100 000 wrenches (50 s, 500 s, 5 000 s).
+        generated = []
+        for wrenches in (1_000, 10_000, 100_000):
+            bag = Path(tmp) / f'axial_sweep_{wrenches}'
+            write_bag(bag, paper_axial_sweep(seconds_per_step=wrenches / 20.0 / 22))
+            generated.append((f'generated {2 * wrenches:,}-message case (a) bag', bag))
+        for label, bag in [('bags/paper_axial_sweep (bundled)', bundled)] + generated:
             out = Path(tmp) / f'out_{bag.name}'
             done = subprocess.run([sys.executable, '-c', REPLAY_CHILD, str(bag), str(out)],
                                   capture_output=True, text=True, check=True)
@@ -179,7 +182,8 @@ def _replay_section():
                          f'{r["maxrss_mb"]:.0f} |')
             print(lines[-1], file=sys.stderr)
     lines += ['', 'Target (issue 3): >= 500 wrench messages/s for case (a)-type loads; memory '
-              'independent of bag length (compare the two peak RSS figures).', '',
+              'independent of bag length (compare the peak RSS of 1 000 and 100 000 '
+              'wrenches).', '',
               steal.line(), '']
     return lines
 
@@ -210,9 +214,35 @@ def _fleet_section():
             lines.append(f'| {workers} | {len(bags)} | {walls[workers]:.1f} | '
                          f'{walls[1] / walls[workers]:.2f} |')
             print(lines[-1], file=sys.stderr)
+        dask = _dask_wall(bags, Path(tmp) / 'out_dask')
+        if dask is not None:
+            lines.append(f'| Dask LocalCluster, 2 workers | {len(bags)} | {dask:.1f} | '
+                         f'{walls[1] / dask:.2f} |')
     lines += ['', 'Goal (issue 13): >= 1.8x with 2 workers on this 2-core machine. Each run is '
-              'one CLI process (start-up and worker spawn included).', '', steal.line(), '']
+              'one CLI process (start-up and worker spawn included).']
+    if dask is not None:
+        per_bag = (dask - walls[2]) / len(bags)
+        lines.append('On a Dask cluster (LocalCluster on 127.0.0.1, started before and not '
+                     f'timed, as an existing cluster would be): {per_bag:+.2f} s per bag '
+                     'against 2 local worker processes.')
+    lines += ['', steal.line(), '']
     return lines
+
+
+def _dask_wall(bags, out):
+    """Wall time of the CLI run of ``bags`` on a 2-worker LocalCluster, or None without Dask."""
+    import subprocess
+    try:
+        import distributed
+    except ImportError:
+        return None
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host='127.0.0.1', dashboard_address=None) as cluster:
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, '-m', 'tdirb_ros.cli', 'replay', *map(str, bags),
+                        '-o', str(out), '--scheduler', cluster.scheduler_address],
+                       capture_output=True, text=True, check=True)
+        return time.perf_counter() - t0
 
 
 # The hand-written part of BENCHMARKS.md: what was measured across runs and sessions. A run
