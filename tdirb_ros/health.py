@@ -216,22 +216,24 @@ def solver_status(result: SolveResult, wrench: WrenchSample, source: str,
 
 
 def input_error_statuses(reason: str, counts: Sequence[Tuple[str, str]],
-                         settings) -> List[Status]:
+                         settings, rows: int) -> List[Status]:
     """
-    Return ERROR statuses for a wrench that could not be solved at all: both rows and solver.
+    Return ERROR statuses for a wrench that could not be solved at all: every row and solver.
 
     The rows say "no result" too, so that an aggregator does not keep showing their last OK.
     """
     s = settings
     text = f'input rejected: {reason}'
     return [Status(ERROR, f'{s.name}: row {k}', f'no result ({text})', s.hardware_id)
-            for k in (1, 2)] + [Status(ERROR, f'{s.name}: solver', text, s.hardware_id,
-                                       list(counts))]
+            for k in range(1, rows + 1)] + [Status(ERROR, f'{s.name}: solver', text,
+                                                   s.hardware_id, list(counts))]
 
 
-def stale_statuses(text: str, counts: Sequence[Tuple[str, str]], settings) -> List[Status]:
-    """Return STALE for both rows and the solver (no recent input), saying why."""
+def stale_statuses(text: str, counts: Sequence[Tuple[str, str]], settings,
+                   rows: int) -> List[Status]:
+    """Return STALE for every row and the solver (no recent input), saying why."""
     s = settings
-    statuses = [Status(STALE, f'{s.name}: row {k}', text, s.hardware_id) for k in (1, 2)]
+    statuses = [Status(STALE, f'{s.name}: row {k}', text, s.hardware_id)
+                for k in range(1, rows + 1)]
     statuses.append(Status(STALE, f'{s.name}: solver', text, s.hardware_id, list(counts)))
     return statuses

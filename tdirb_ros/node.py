@@ -178,7 +178,8 @@ class BearingMonitorNode(Node):
         self.create_timer(STALE_PERIOD, self._check_stale)
         self.get_logger().info(
             f'bearing_monitor ready: {self.model.config.name}, '
-            f'{self.model.geometry.n_rollers} rollers x 2 rows, tilt_source '
+            f'{self.model.geometry.n_rollers} rollers x {self.model.geometry.n_rows} rows, '
+            'tilt_source '
             f'{self.settings.tilt_source}')
 
     # ---------------------------------------------------------------- parameters
@@ -384,8 +385,8 @@ class BearingMonitorNode(Node):
         g = self.model.geometry
         frame = self.get_parameter('marker_frame').value
         markers = MarkerArray()
-        for i in range(2):
-            z_m = (1 if i == 0 else -1) * g.z_row * 1e-3
+        for i, z_mm in enumerate(g.row_z):
+            z_m = z_mm * 1e-3
             for j, psi in enumerate(g.psi[:g.n_rollers]):
                 m = Marker()
                 m.header.frame_id = frame
@@ -414,7 +415,8 @@ class BearingMonitorNode(Node):
         self.stale_reported = idle is not None
         text = ('no wrench received yet' if idle is None
                 else f'no wrench for {idle:.1f} s (input_timeout {timeout:g} s)')
-        statuses = stale_statuses(text, self.core.counts(), self.settings)
+        statuses = stale_statuses(text, self.core.counts(), self.settings,
+                                  self.model.geometry.n_rows)
         self.pub_diag.publish(diagnostics_message(
             RCLPY_TYPES, statuses, self.get_clock().now().nanoseconds, ''))
 

@@ -78,7 +78,8 @@ def plot_solve(result: SolveResult, directory: Path, title: str = '',
     paths = []
 
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=FIGSIZE, sharex=True)
-    for i in range(2):
+    n_rows = len(result.rows)
+    for i in range(n_rows):
         st = ROW_STYLE[i]
         ax1.plot(psi, result.outer[i] / 1e3, markersize=4,
                  **{**st, 'label': st['label'] + ' Q_o'})
@@ -99,8 +100,8 @@ def plot_solve(result: SolveResult, directory: Path, title: str = '',
 
     fig = plt.figure(figsize=FIGSIZE)
     z = result.azimuth.size
-    for i in range(2):
-        ax = fig.add_subplot(1, 2, i + 1, projection='polar')
+    for i in range(n_rows):
+        ax = fig.add_subplot(1, n_rows, i + 1, projection='polar')
         ax.set_theta_zero_location('S')          # psi = 0 at the bottom (x points down)
         ax.set_theta_direction(-1)
         st = ROW_STYLE[i]
@@ -126,7 +127,7 @@ def plot_solve(result: SolveResult, directory: Path, title: str = '',
     fig, ax = plt.subplots(figsize=FIGSIZE)
     n_s = result.slice_outer.shape[2]
     per_mm = 1.0 / (result.slice_width * 1e3)       # slice load [N] -> line load [N/mm]
-    for i in range(2):
+    for i in range(n_rows):
         j = result.rows[i].max_load_roller
         st = ROW_STYLE[i]
         x = (np.arange(n_s) + 0.5) / n_s
@@ -176,14 +177,16 @@ def bag_series(output_bag: Path, namespace: str = '', wrench_topic: str = '/shaf
             elif kind == 'wrench':
                 forces[t] = float(msg.wrench.force.z)     # outputs share its log time
             else:
-                results.setdefault(t, {})[kind] = np.asarray(msg.data).reshape(2, -1)
+                rows = msg.layout.dim[0].size           # (row, roller), row-major
+                results.setdefault(t, {})[kind] = np.asarray(msg.data).reshape(rows, -1)
     times = sorted(diags)
     t0 = times[0] if times else 0
     n = len(times)
     out = {'t': np.array([(x - t0) * 1e-9 for x in times]), 'fz': np.full(n, np.nan),
            'tilt': np.full(n, np.nan), 'level': np.zeros(n, dtype=int), 'failed': 0}
+    n_rows = next((r['inner'].shape[0] for r in results.values() if 'inner' in r), 1)
     for key in ('max_load', 'arc', 'p_max'):
-        out[key] = np.full((n, 2), np.nan)
+        out[key] = np.full((n, n_rows), np.nan)
     for k, x in enumerate(times):
         solver = {kv.key: kv.value for kv in diags[x].status[-1].values}
         out['level'][k] = max(int(s.level) for s in diags[x].status)
@@ -226,7 +229,7 @@ def plot_bag(output_bag: Path, directory: Path, namespace: str = '',
     tilt_axis.plot(t, series['tilt'] * 1e3, color='tab:green', linestyle='--',
                    label='tilt (paired) [mrad]')
     tilt_axis.set_ylabel('tilt [mrad]', fontsize=8)
-    for i in range(2):
+    for i in range(series['max_load'].shape[1]):
         st = dict(ROW_STYLE[i])
         st['markevery'] = max(1, t.size // 20)
         axes[1].plot(t, series['max_load'][:, i] / 1e3, markersize=4, **st)

@@ -64,17 +64,17 @@ def format_table(result: SolveResult) -> str:
             f' kN, max pressure {r.max_pressure / 1e6:.0f} MPa, {r.loaded_rollers} rollers '
             f'loaded, non-contact arc {math.degrees(r.non_contact_arc):.0f} deg')
     lines.append('')
-    lines.append('  j  azimuth |  row 1: Q_i     Q_o    Q_f   p_max |  row 2: Q_i     Q_o    Q_f'
-                 '   p_max')
-    lines.append('       [deg] |         [kN]    [kN]   [kN]  [MPa] |         [kN]    [kN]   [kN]'
-                 '  [MPa]')
+    n_rows = len(result.rows)
+    lines.append('  j  azimuth' + ''.join(f' |  row {i + 1}: Q_i     Q_o    Q_f   p_max'
+                                          for i in range(n_rows)))
+    lines.append('       [deg]' + ' |         [kN]    [kN]   [kN]  [MPa]' * n_rows)
     for j, psi in enumerate(result.azimuth):
         cells = []
-        for i in range(2):
+        for i in range(n_rows):
             cells.append(f'{result.inner[i, j] / 1e3:8.2f} {result.outer[i, j] / 1e3:7.2f} '
                          f'{result.flange[i, j] / 1e3:6.3f} '
                          f'{result.max_pressure[i, j] / 1e6:6.0f}')
-        lines.append(f'{j:3d} {math.degrees(psi):8.1f} |  {cells[0]} |  {cells[1]}')
+        lines.append(f'{j:3d} {math.degrees(psi):8.1f}' + ''.join(f' |  {c}' for c in cells))
     return '\n'.join(lines) + '\n'
 
 

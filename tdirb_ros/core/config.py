@@ -62,6 +62,21 @@ import yaml
 from .checks import number_problem
 
 ARRANGEMENTS = ('X', 'O')
+# Bearing types on the one solver: the paper's two-row TDIRB, a single tapered row, and a pair
+# of single tapered bearings at a spacing on one shaft (docs/model.md, Bearing types).
+BEARING_TYPES = ('tdirb', 'trb', 'trb_pair')
+ROWS = {'tdirb': 2, 'trb': 1, 'trb_pair': 2}
+# Keys that only one bearing type reads: any other type refuses them when they are given.
+TYPE_KEYS = {'row_offset_m': ('tdirb',), 'arrangement': ('tdirb', 'trb_pair'),
+             'pair_spacing_m': ('trb_pair',)}
+# What a type starts from beyond the field defaults (the paper's mu = 0.2 is a calibration of
+# its TDIRB, not a bearing property; ISO/TS 16281 stiffness for every other bearing).
+TYPE_DEFAULTS = {'tdirb': {}, 'trb': {'stiffness_law': 'iso', 'friction_coefficient': 0.0},
+                 'trb_pair': {'stiffness_law': 'iso', 'friction_coefficient': 0.0}}
+# The catalogue-style front end: D_we and D_pw instead of the four Table-1 diameters.
+CATALOGUE_KEYS = ('roller_diameter_m', 'pitch_diameter_m')
+TABLE1_DIAMETERS = ('roller_large_diameter_m', 'roller_small_diameter_m',
+                    'inner_contact_large_diameter_m', 'inner_contact_small_diameter_m')
 # The shipped preset: the paper's Table 1 bearing with the defaults of docs/model.md.
 PRESET_PATH = Path(__file__).resolve().parent.parent / 'data' / 'paper_tdirb.yaml'
 CROWN_PROFILES = ('iso_log', 'lundberg', 'johns_gohar', 'flat')
@@ -94,6 +109,9 @@ class BearingConfig:
 
     name: str = field(default='Timken LM287649D (seed paper, Table 1)',
                       metadata={'text': True, 'source': 'label only'})
+    bearing_type: str = _choice('tdirb', BEARING_TYPES,
+                                "the paper's bearing; trb = one tapered row at z = 0 carrying "
+                                '+Fz, trb_pair = two single tapered bearings at pair_spacing_m')
     # --- geometry (paper Table 1) ---
     arrangement: str = _choice('X', ARRANGEMENTS, "model.md Frames: TDI rows face-to-face ('X')")
     rollers_per_row: int = _num(40, '-', 3, 500, 'paper Table 1', integer=True)
@@ -115,6 +133,16 @@ class BearingConfig:
     row_offset_m: float = _num(0.100, 'm', 0.0, 5.0,
                                'large-end faces 90.1 mm from the row centre plus '
                                'a ~20 mm central rib (plausible 0.095-0.130 m)', lo_open=True)
+    pair_spacing_m: Optional[float] = _num(
+        None, 'm', 0.0, 20.0, 'trb_pair only (required there): axial distance between the '
+        "two bearings' roller centres", optional=True, lo_open=True)
+    roller_diameter_m: Optional[float] = _num(
+        None, 'm', 0.0, 1.0, 'catalogue front end: mean roller diameter D_we; with '
+        'pitch_diameter_m it replaces the four Table-1 diameters (roller length = L_we)',
+        optional=True, lo_open=True)
+    pitch_diameter_m: Optional[float] = _num(
+        None, 'm', 0.0, 40.0, 'catalogue front end: pitch diameter D_pw of the roller centres',
+        optional=True, lo_open=True)
     youngs_modulus_pa: float = _num(208e9, 'Pa', 1e9, 1e12, 'paper Table 1')
     poisson_ratio: float = _num(0.3, '-', 0.0, 0.5, 'paper Table 1', lo_open=True)
     # --- model options ---
@@ -157,8 +185,9 @@ class BearingConfig:
                                            'roller 0 at the bottom (psi = 0)')
     # --- life and static safety (ISO/TS 16281:2008, ISO 281, ISO 76; docs/life.md) ---
     dynamic_rating_n: Optional[float] = _num(
-        None, 'N', 0.0, 1e10, 'catalogue C_r of the whole bearing; null = computed by ISO 281 '
-        "(L10r scales with C_r^4: use the manufacturer's value)", optional=True, lo_open=True)
+        None, 'N', 0.0, 1e10, 'catalogue C_r of the whole bearing (trb_pair: of each of the '
+        "two); null = computed by ISO 281 (L10r scales with C_r^4: use the manufacturer's "
+        'value)', optional=True, lo_open=True)
     static_rating_n: Optional[float] = _num(
         None, 'N', 0.0, 1e10, 'catalogue C_0r; null = computed by ISO 76 (information only)',
         optional=True, lo_open=True)
@@ -176,7 +205,30 @@ class BearingConfig:
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             _check_field(f, getattr(self, f.name))
+        if (self.roller_diameter_m is None) != (self.pitch_diameter_m is None):
+            raise ConfigError('the catalogue front end needs both roller_diameter_m and '
+                              'pitch_diameter_m')
+        if self.pitch_diameter_m is not None:
+            for key, value in _table1_diameters(self).items():
+                object.__setattr__(self, key, value)        # derived: one source
+        if (self.bearing_type == 'trb_pair') != (self.pair_spacing_m is not None):
+            raise ConfigError('pair_spacing_m is required for bearing_type trb_pair and '
+                              'read by no other type')
         _check_geometry(self)
+
+    @property
+    def rows(self) -> int:
+        """Return the number of roller rows of this bearing type."""
+        return ROWS[self.bearing_type]
+
+    @property
+    def row_positions_m(self):
+        """Return the axial positions of the row centres [m], one per row."""
+        if self.bearing_type == 'trb':
+            return (0.0,)
+        half = 0.5 * self.pair_spacing_m if self.bearing_type == 'trb_pair' \
+            else self.row_offset_m
+        return (half, -half)
 
     def with_overrides(self, overrides: Mapping[str, Any]) -> 'BearingConfig':
         """
@@ -194,10 +246,25 @@ class BearingConfig:
 
         """
         values = dataclasses.asdict(self)
+        given = {}
         for key, value in overrides.items():
             if key not in values:
                 raise ConfigError(f'unknown bearing key {key!r} (known: {", ".join(values)})')
-            values[key] = _parse_scalar(value) if isinstance(value, str) else value
+            given[key] = _parse_scalar(value) if isinstance(value, str) else value
+        kind = given.get('bearing_type', self.bearing_type)
+        if kind != self.bearing_type and kind in TYPE_DEFAULTS:
+            values.update(TYPE_DEFAULTS[kind])             # the new type's own defaults
+        defaults = {f.name: f.default for f in dataclasses.fields(BearingConfig)}
+        for key, types in TYPE_KEYS.items():
+            # (A key at its default is no request: a rendered preset lists every key.)
+            if key in given and given[key] != defaults[key] and kind not in types:
+                raise ConfigError(f'{key} does not belong to bearing_type {kind} (it is read '
+                                  f'by {", ".join(types)})')
+        values.update(given)
+        clash = [k for k in TABLE1_DIAMETERS if k in given]
+        if clash and values['pitch_diameter_m'] is not None:
+            raise ConfigError(f'{clash[0]} is derived from roller_diameter_m and '
+                              'pitch_diameter_m: give one set of diameters, not both')
         return BearingConfig(**values)
 
     def describe(self) -> Dict[str, Dict[str, Any]]:
@@ -276,6 +343,24 @@ def _check_field(f: dataclasses.Field, value: Any) -> None:
                              integer=meta.get('integer', False))
     if problem:
         raise ConfigError(problem)
+
+
+def _table1_diameters(c: BearingConfig) -> Dict[str, float]:
+    """
+    Map the catalogue front end (D_we, D_pw, L_we, angles) onto the Table-1 diameters.
+
+    The roller is taken as long as its effective length: D_max, D_min = D_we +- L_we tan eps;
+    the inner raceway's mid radius is r_im = D_pw/2 - h_D cos alpha_i and its contact line
+    spans d = 2 r_im +- L_we sin alpha_i.
+    """
+    eps = math.radians(c.roller_half_angle_deg)
+    a_i = math.radians(c.inner_raceway_angle_deg)
+    l_we, d_we = c.effective_roller_length_m, c.roller_diameter_m
+    r_im = 0.5 * c.pitch_diameter_m - 0.5 * d_we * math.cos(eps) * math.cos(a_i)
+    return {'roller_large_diameter_m': d_we + l_we * math.tan(eps),
+            'roller_small_diameter_m': d_we - l_we * math.tan(eps),
+            'inner_contact_large_diameter_m': 2.0 * r_im + l_we * math.sin(a_i),
+            'inner_contact_small_diameter_m': 2.0 * r_im - l_we * math.sin(a_i)}
 
 
 def _check_geometry(c: BearingConfig) -> None:

@@ -105,7 +105,7 @@ class RollerSet:
     """
 
     __slots__ = ('approach_basis', 'response_basis', 'force_basis', 'b_f', 'friction_terms',
-                 'per_row')
+                 'per_row', 'rows')
 
     def __init__(self, geo: Geometry):
         n, n_s = geo.n_total, geo.s_k.size
@@ -123,10 +123,10 @@ class RollerSet:
         self.b_f = geo.b_f
         # a_i, e, a_o, f_i, f_o per roller: what the friction mobilisation adds is built of them.
         self.friction_terms = np.stack([a_i, e, a_o, geo.f_i, geo.f_o], axis=1)   # (n, 5, 3)
-        # The bases differ only between the two rows (azimuth enters through T, not here):
-        # for the whole bearing, one matmul per row instead of one per roller.
-        z = n // 2
-        self.per_row = tuple(np.ascontiguousarray(b[::z]) for b in
+        # The bases differ only between the rows (azimuth enters through T, not here): for
+        # the whole bearing, one matmul per row instead of one per roller.
+        self.rows = geo.n_rows
+        self.per_row = tuple(np.ascontiguousarray(b[::geo.n_rollers]) for b in
                              (self.approach_basis, self.response_basis, self.force_basis))
 
     def subset(self, idx) -> 'RollerSet':
@@ -141,7 +141,8 @@ class RollerSet:
         """Return x (n, k) times basis ``which`` (0 approach, 1 response, 2 force), (n, m)."""
         if self.per_row is not None:
             basis = self.per_row[which]
-            return (x.reshape(2, -1, x.shape[1]) @ basis).reshape(x.shape[0], basis.shape[2])
+            out = x.reshape(self.rows, -1, x.shape[1]) @ basis
+            return out.reshape(x.shape[0], basis.shape[2])
         basis = (self.approach_basis, self.response_basis, self.force_basis)[which]
         return (x[:, None, :] @ basis)[:, 0, :]
 
@@ -207,7 +208,7 @@ class ContactModel:
         self.ones = np.ones((g.n_total, 1))                 # the ONE coefficient column
         # Hertz pressure squared per newton of slice load, Pa^2/N (p0 is sqrt(q) times its
         # square root), for the slice loads laid out (row, roller, contact, slice).
-        r_eq = np.stack([g.r_eq_i, g.r_eq_o], axis=1)[:, None]          # (2, 1, 2, n_s)
+        r_eq = np.stack([g.r_eq_i, g.r_eq_o], axis=1)[:, None]       # (rows, 1, 2, n_s)
         self.pressure_factor = (hertz_pressure(1.0 / g.dl, r_eq, g.e_star) * MPA_TO_PA) ** 2
         self.evaluated_rollers = 0
         self.mobilisation = 0.0      # Q_m of the present solve, N (see light_load_mobilisation)

@@ -19,7 +19,7 @@ Units inside the core are N, mm, rad, MPa (N/mm^2), because bearing formulas are
 written so; :mod:`tdirb_ros.core.units` is the one place that converts to and from SI.
 
 Array axes are fixed once for the whole core: rollers are flattened row-major as
-``(row, roller)`` -> index ``row * Z + j`` (``n = 2 Z`` rollers), slices are the last axis
+``(row, roller)`` -> index ``row * Z + j`` (``n = rows x Z`` rollers), slices are the last axis
 (``n_s``). Row 0 is the paper's row M = 1 (it carries +Fz in the 'X' arrangement).
 In-plane vectors are ``(r, z, rot)`` (docs/model.md, Frames): ``rot`` is a small rotation about
 e_psi that turns e_z towards e_r.
@@ -54,10 +54,12 @@ class Geometry:
     """
     Everything the solver needs that depends only on the bearing, precomputed once.
 
-    Scalars are in mm / rad / N / MPa. Per-roller arrays have a leading axis of ``n = 2 Z``.
+    Scalars are in mm / rad / N / MPa. Per-roller arrays have a leading axis of
+    ``n = rows x Z``.
     """
 
     n_rollers: int              # Z, per row
+    n_rows: int                 # 1 or 2
     n_slices: int               # n_s
     alpha_i: float              # inner raceway angle, rad
     alpha_o: float              # outer raceway angle, rad
@@ -70,7 +72,7 @@ class Geometry:
     h_d: float                  # axis-to-generatrix distance (D_m/2) cos eps, mm
     r_c: float                  # pitch radius (roller centre), mm
     r_om: float                 # outer raceway radius at mid contact, mm
-    z_row: float                # axial offset of the roller centres, mm
+    row_z: NDArray[np.float64]  # axial position of each row's roller centres, mm, (rows,)
     apex_distance: float        # r_C / sin alpha_m, mm
     e_star: float               # E / (2 (1 - nu^2)), MPa
     c_slice: float              # c = K1 l_we^(-1/9), N/mm^(19/9)             (S-6)
@@ -86,7 +88,7 @@ class Geometry:
     light_load: float             # bearing load F_ref below which it applies, N
     clearance: float            # g, mm
     flange_gap: float           # gap_f, mm
-    # per roller (n = 2 Z)
+    # per roller (n = rows x Z)
     psi: NDArray[np.float64]        # azimuth, rad, (n,)
     sign: NDArray[np.float64]       # row sign s_M, (n,)
     n_i: NDArray[np.float64]        # inner raceway normal (r, z), (n, 2)          (S-3)
@@ -101,8 +103,8 @@ class Geometry:
 
     @property
     def n_total(self) -> int:
-        """Return the number of rollers in both rows, 2 Z."""
-        return 2 * self.n_rollers
+        """Return the number of rollers of all rows, rows x Z."""
+        return self.n_rows * self.n_rollers
 
 
 def build_geometry(cfg: BearingConfig) -> Geometry:
@@ -156,9 +158,10 @@ def build_geometry(cfg: BearingConfig) -> Geometry:
            else 4.0 / 3.0 * e_star * math.sqrt(r_s))                  # sphere on flat
 
     signs = (1.0, -1.0) if cfg.arrangement == 'X' else (-1.0, 1.0)   # model.md Frames
-    z_rows = (cfg.row_offset_m * M_TO_MM, -cfg.row_offset_m * M_TO_MM)
+    signs = signs[:cfg.rows]                 # a single row is the paper's row 1 (carries +Fz)
+    z_rows = tuple(z_m * M_TO_MM for z_m in cfg.row_positions_m)
     psi_row = cfg.first_roller_azimuth_rad + 2.0 * math.pi * np.arange(z) / z
-    psi = np.concatenate([psi_row, psi_row])
+    psi = np.tile(psi_row, cfg.rows)
     sign = np.repeat(signs, z)
     z_c = np.repeat(z_rows, z)
 
@@ -180,7 +183,7 @@ def build_geometry(cfg: BearingConfig) -> Geometry:
     f_o = np.column_stack([t_o, sign * h_d])
 
     cos_p, sin_p = np.cos(psi), np.sin(psi)
-    t_matrix = np.zeros((2 * z, 3, 5))                                # S-10
+    t_matrix = np.zeros((cfg.rows * z, 3, 5))                         # S-10
     t_matrix[:, 0, 0] = cos_p
     t_matrix[:, 0, 1] = sin_p
     t_matrix[:, 0, 3] = -z_c * sin_p
@@ -194,8 +197,8 @@ def build_geometry(cfg: BearingConfig) -> Geometry:
     # Radii of curvature normal to the generatrix, for Hertz pressure only (model.md Geometry).
     d_k = d_m + 2.0 * s_k * math.tan(eps)
     r_roller = d_k / (2.0 * math.cos(eps))
-    r_eq_i = np.empty((2, ns))
-    r_eq_o = np.empty((2, ns))
+    r_eq_i = np.empty((cfg.rows, ns))
+    r_eq_o = np.empty((cfg.rows, ns))
     for row, s in enumerate(signs):
         # radial coordinate of the contact points P_ik, P_ok (S-4): r_C + (P - C)_r
         r_pi = r_c - h_d * math.cos(a_i) + s_k * math.sin(a_i)
@@ -206,9 +209,10 @@ def build_geometry(cfg: BearingConfig) -> Geometry:
     k_reg = np.array([1e-3, 1e-3, 1e-3 * (0.5 * l_we) ** 2])         # model.md Equilibrium
 
     return Geometry(
-        n_rollers=z, n_slices=ns, alpha_i=a_i, alpha_o=a_o, alpha_m=a_m, epsilon=eps,
+        n_rollers=z, n_rows=cfg.rows, n_slices=ns, alpha_i=a_i, alpha_o=a_o, alpha_m=a_m,
+        epsilon=eps,
         l_we=l_we, d_m=d_m, roller_length=roller_length, r_im=r_im, h_d=h_d, r_c=r_c,
-        r_om=r_om, z_row=z_rows[0], apex_distance=apex, e_star=e_star, c_slice=c_slice,
+        r_om=r_om, row_z=np.array(z_rows), apex_distance=apex, e_star=e_star, c_slice=c_slice,
         dl=dl, s_k=s_k, h_k=h_k, roller_end_radius=r_s, flange_height=h_f, mu0=mu0, c_f=c_f,
         mu=cfg.friction_coefficient, friction_mobilisation=cfg.friction_mobilisation_load_n,
         light_load=cfg.light_load_n,

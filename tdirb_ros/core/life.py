@@ -180,7 +180,10 @@ class LifeModel:
         self.config = cfg
         self.n_s = g.n_slices
         self.z = g.n_rollers
-        self.rows = 2
+        self.n_rows = g.n_rows
+        # Rows per rated bearing (ISO 281's i): a pair of single bearings is rated as two
+        # bearings of one row each, their lamina sums added like a double row's.
+        self.rows = 1 if cfg.bearing_type == 'trb_pair' else g.n_rows
         alpha = g.alpha_o            # the cup angle: the ISO 281 / ISO 355 convention
         cos_a = math.cos(alpha)
         d_we, d_pw, l_we = g.d_m, 2.0 * g.r_c, g.l_we
@@ -213,7 +216,7 @@ class LifeModel:
         the stationary one 9/2.
         """
         r = self.ratings
-        out = np.empty((2, 2, self.n_s))
+        out = np.empty((self.n_rows, 2, self.n_s))
         for k, (slices, q_c) in enumerate(((slices_inner, r.q_ci), (slices_outer, r.q_ce))):
             rotating = (k == 0) == (self.config.rotating_ring == 'inner')
             power = 4.0 if rotating else 4.5
@@ -227,7 +230,7 @@ class LifeModel:
         if problem:
             raise InputError(problem)
         cfg, r = self.config, self.ratings
-        inner, outer = result.slice_inner, result.slice_outer                # (2, Z, n_s) N
+        inner, outer = result.slice_inner, result.slice_outer            # (rows, Z, n_s) N
         parts = self.contributions(inner, outer, self.f_k)
         plain = parts if cfg.edge_factor == 'none' else self.contributions(
             inner, outer, np.ones(self.n_s))
@@ -241,7 +244,7 @@ class LifeModel:
         p_ref_pa = cfg.static_reference_pressure_pa
         pressures = (result.pressure_inner, result.pressure_outer)
         rows = []
-        for i in range(2):
+        for i in range(self.n_rows):
             raceways = []
             for k, p in enumerate(pressures):
                 j, s = np.unravel_index(int(np.argmax(p[i])), p[i].shape)

@@ -161,13 +161,13 @@ class SolveResult:
     applied : (5,) the case's loads as given (for prescribed DOFs: what the input said).
     outer_ring_reaction : (5,) sum of the roller forces on the outer ring (model.md Equilibrium).
     azimuth : (Z,) roller azimuth [rad].
-    inner, outer, flange : (2, Z) contact loads Q_i, Q_o, Q_f [N].
-    roller_radial, roller_axial, roller_tilt : (2, Z) roller displacement [m] and tilt [rad].
-    slice_inner, slice_outer : (2, Z, n_s) slice loads [N].
+    inner, outer, flange : (rows, Z) contact loads Q_i, Q_o, Q_f [N] (rows = 1 or 2).
+    roller_radial, roller_axial, roller_tilt : (rows, Z) roller displacement [m] and tilt [rad].
+    slice_inner, slice_outer : (rows, Z, n_s) slice loads [N].
     slice_width : width of a slice along the contact [m] (slice load / width = line load).
-    pressure_inner, pressure_outer : (2, Z, n_s) Hertz maximum pressure per slice [Pa].
-    max_pressure : (2, Z) largest slice pressure of each roller (either raceway) [Pa].
-    rows : two :class:`RowSummary`.
+    pressure_inner, pressure_outer : (rows, Z, n_s) Hertz maximum pressure per slice [Pa].
+    max_pressure : (rows, Z) largest slice pressure of each roller (either raceway) [Pa].
+    rows : one :class:`RowSummary` per row.
     state : :class:`SolveState` for a warm start.
 
     """
@@ -271,8 +271,8 @@ def build_result(contact: 'ContactModel', case: 'LoadCase', attempt: FinalState,
     g = contact.geometry
     delta, w, ev = attempt.delta, attempt.w, attempt.evaluation
     z = g.n_rollers
-    shape = (2, z)
-    slices = ev.slices.reshape(2, z, 2, -1)              # row, roller, contact, slice
+    shape = (g.n_rows, z)
+    slices = ev.slices.reshape(g.n_rows, z, 2, -1)       # row, roller, contact, slice
     slice_i = slices[:, :, 0]
     slice_o = slices[:, :, 1]
     # hertz_pressure(q / dl, R_eq, E*) in Pa, as sqrt(q) times a per-slice factor.
@@ -291,7 +291,7 @@ def build_result(contact: 'ContactModel', case: 'LoadCase', attempt: FinalState,
     idle = non_contact(inner)
     rows = []
     raceway = np.maximum(inner, outer)
-    for i in range(2):
+    for i in range(g.n_rows):
         j = int(np.argmax(raceway[i]))
         not_touching = np.nonzero(idle[i])[0]
         rows.append(RowSummary(

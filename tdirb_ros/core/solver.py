@@ -38,7 +38,7 @@ from .config import BearingConfig
 from .contact import ContactModel
 from .geometry import build_geometry
 from .linalg import solve_batched
-from .loadcase import LoadCase, SolverOptions
+from .loadcase import InputError, LoadCase, SolverOptions
 from .newton import (cold_start, continuation, fast_newton, FAST_ROLLER_REACH, joint_step,
                      nested_newton, PERSISTENT_FREEZE_BELOW, RING_STEP_LIMITS, scales)
 from .results import build_result, SolveResult, SolveState, SolveStatus, WarmCache
@@ -113,12 +113,35 @@ class BearingModel:
             Always returned; ``converged`` and ``status`` tell whether it is an equilibrium.
 
         """
+        problem = self.case_problem(case)
+        if problem:
+            raise InputError(problem)
         opts = options if options is not None else SolverOptions()
         t0 = time.perf_counter()
         loads = np.array(case.loads) * LOAD_TO_INTERNAL
         q_m = self.contact.light_load_mobilisation(scales(self.rollers, loads, case.free).f_ref)
         with self.contact.mobilised_friction(q_m):
             return self._solve(case, start, opts, t0, loads, q_m)
+
+    def case_problem(self, case: LoadCase) -> Optional[str]:
+        """
+        Return why this bearing cannot take ``case`` (a free DOF without stiffness), or None.
+
+        Two rows carry all five DOFs. A single tapered row is no tilt support on its own (the
+        shaft's other bearing sets its tilts: they must be prescribed), and its axial DOF has
+        stiffness only under an axial load that presses the row together (+Fz).
+        """
+        if self.geometry.n_rows == 2:
+            return None
+        free = case.free
+        if free[3] or free[4]:
+            return ('a single tapered row (bearing_type trb) is no tilt support on its own: '
+                    "prescribe tilt_x and tilt_y (the shaft's other bearing sets them)")
+        if free[2] and case.loads[2] <= 0.0:
+            return (f'a single tapered row carries axial load towards +z only: Fz = '
+                    f'{case.loads[2]:g} N would lift it off; load it with Fz > 0 or '
+                    'prescribe z')
+        return None
 
     def _solve(self, case, start, opts, t0, loads, q_m) -> SolveResult:
         """Run the strategies of :meth:`solve` (the friction mobilisation ``q_m`` is set)."""

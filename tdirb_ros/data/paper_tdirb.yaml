@@ -5,6 +5,7 @@
 # Written from tdirb_ros/core/config.py by render_preset(); a test holds the two equal.
 
 name: 'Timken LM287649D (seed paper, Table 1)'  # label only
+bearing_type: 'tdirb'  # one of tdirb|trb|trb_pair; the paper's bearing; trb = one tapered row at z = 0 carrying +Fz, trb_pair = two single tapered bearings at pair_spacing_m
 arrangement: 'X'  # one of X|O; model.md Frames: TDI rows face-to-face ('X')
 rollers_per_row: 40  # [-] range 3..500; paper Table 1
 inner_raceway_angle_deg: 10.8  # [deg] range 0..45; paper Table 1
@@ -16,6 +17,9 @@ roller_small_diameter_m: 0.07849  # [m] range 0..1; paper Table 1
 inner_contact_large_diameter_m: 1.05515  # [m] range 0..20; paper Table 1
 inner_contact_small_diameter_m: 0.99495  # [m] range 0..20; paper Table 1
 row_offset_m: 0.1  # [m] range 0..5; large-end faces 90.1 mm from the row centre plus a ~20 mm central rib (plausible 0.095-0.130 m)
+pair_spacing_m: null  # [m] range 0..20; trb_pair only (required there): axial distance between the two bearings' roller centres
+roller_diameter_m: null  # [m] range 0..1; catalogue front end: mean roller diameter D_we; with pitch_diameter_m it replaces the four Table-1 diameters (roller length = L_we)
+pitch_diameter_m: null  # [m] range 0..40; catalogue front end: pitch diameter D_pw of the roller centres
 youngs_modulus_pa: 208000000000.0  # [Pa] range 1e+09..1e+12; paper Table 1
 poisson_ratio: 0.3  # [-] range 0..0.5; paper Table 1
 slices: 30  # [-] range 2..400; 30 slices are within 0.2 % of 120 in case (a) (check C9)
@@ -32,7 +36,7 @@ flange_contact_constant: null  # [N/m^1.5] range 0..1e+30; default (4/3) E* sqrt
 raceway_clearance_m: 0.0  # [m] range -0.001..0.001; zero clearance (paper: zero axial preload); negative = interference (preload)
 flange_gap_m: 0.0  # [m] range -0.001..0.001; zero rib gap
 first_roller_azimuth_rad: 0.0  # [rad] range -6.28319..6.28319; roller 0 at the bottom (psi = 0)
-dynamic_rating_n: null  # [N] range 0..1e+10; catalogue C_r of the whole bearing; null = computed by ISO 281 (L10r scales with C_r^4: use the manufacturer's value)
+dynamic_rating_n: null  # [N] range 0..1e+10; catalogue C_r of the whole bearing (trb_pair: of each of the two); null = computed by ISO 281 (L10r scales with C_r^4: use the manufacturer's value)
 static_rating_n: null  # [N] range 0..1e+10; catalogue C_0r; null = computed by ISO 76 (information only)
 rating_factor_bm: 1.1  # [-] range 0.5..2; ISO 281:2007 Table 1, tapered and cylindrical roller bearings (owner to confirm)
 rotating_ring: 'inner'  # one of inner|outer; the ring that rotates relative to the load; the paper: shaft and inner ring rotate
