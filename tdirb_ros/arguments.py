@@ -22,6 +22,7 @@ import re
 
 from .bag_replay import OFFLINE_MAX_SOLVE_TIME
 from .core import SolverOptions
+from .core.config import PRESETS
 from .core.newton import FAST_ITERATIONS
 from .settings import MONITOR_PARAMETERS
 
@@ -39,9 +40,10 @@ def _finite_float(text: str) -> float:
 
 
 def _add_model_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument('--config', type=Path, metavar='FILE',
-                   help="bearing YAML (default: the paper's Table 1 bearing, "
-                        'tdirb_ros/data/paper_tdirb.yaml)')
+    p.add_argument('--config', type=Path, metavar='FILE|PRESET',
+                   help="bearing YAML, or a shipped preset's name: "
+                        f'{", ".join(PRESETS)} (default: paper_tdirb, the Table 1 '
+                        'bearing of the paper)')
     p.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
                    help='override one bearing key, e.g. --set friction_coefficient=0.1 '
                         '(repeatable; keys and units: see the YAML preset)')

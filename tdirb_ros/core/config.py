@@ -79,6 +79,9 @@ TABLE1_DIAMETERS = ('roller_large_diameter_m', 'roller_small_diameter_m',
                     'inner_contact_large_diameter_m', 'inner_contact_small_diameter_m')
 # The shipped preset: the paper's Table 1 bearing with the defaults of docs/model.md.
 PRESET_PATH = Path(__file__).resolve().parent.parent / 'data' / 'paper_tdirb.yaml'
+# Every shipped preset by name (``--config NAME`` takes one).
+PRESETS = {'paper_tdirb': PRESET_PATH,
+           'trb_pair_example': PRESET_PATH.with_name('trb_pair_example.yaml')}
 CROWN_PROFILES = ('iso_log', 'lundberg', 'johns_gohar', 'flat')
 STIFFNESS_LAWS = ('palmgren', 'iso')
 
@@ -250,7 +253,9 @@ class BearingConfig:
         for key, value in overrides.items():
             if key not in values:
                 raise ConfigError(f'unknown bearing key {key!r} (known: {", ".join(values)})')
-            given[key] = _parse_scalar(value) if isinstance(value, str) else value
+            text = dataclasses.fields(BearingConfig)[list(values).index(key)].metadata.get(
+                'text')
+            given[key] = _parse_scalar(value) if isinstance(value, str) and not text else value
         kind = given.get('bearing_type', self.bearing_type)
         if kind != self.bearing_type and kind in TYPE_DEFAULTS:
             values.update(TYPE_DEFAULTS[kind])             # the new type's own defaults
@@ -447,7 +452,8 @@ def load_config(path: Optional[Path] = None,
     Parameters
     ----------
     path : Path, optional
-        YAML file; ``None`` means the built-in defaults (the paper's bearing).
+        YAML file, or the name of a shipped preset (:data:`PRESETS`); ``None`` means the
+        built-in defaults (the paper's bearing).
     overrides : mapping, optional
         Field name -> value (strings are parsed as YAML scalars), applied after the file.
 
@@ -460,6 +466,8 @@ def load_config(path: Optional[Path] = None,
     base = BearingConfig()
     if path is not None:
         path = Path(path)
+        if not path.exists() and str(path) in PRESETS:
+            path = PRESETS[str(path)]
         try:
             data = parse_yaml(path.read_text(encoding='utf-8'))
         except OSError as err:
