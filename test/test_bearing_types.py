@@ -20,9 +20,9 @@ import numpy as np
 import pytest
 
 from tdirb_ros.core import BearingConfig, BearingModel, ConfigError, InputError, LoadCase, \
-    SolverOptions
+    SolverOptions, SolveStatus
 from tdirb_ros.core.config import load_config, PRESETS
-from tdirb_ros.core.life import LifeModel
+from tdirb_ros.core.life import life_from_sums, LifeModel
 from tdirb_ros.health import ERROR
 from tdirb_ros.messages import WrenchSample
 from tdirb_ros.monitor import MonitorCore
@@ -81,7 +81,14 @@ def test_the_catalogue_front_end_gives_the_same_bearing_circle():
     ({'roller_diameter_m': 0.08}, 'needs both roller_diameter_m and pitch_diameter_m'),
     ({'roller_diameter_m': 0.08, 'pitch_diameter_m': 1.1, 'roller_large_diameter_m': 0.09},
      'roller_large_diameter_m is derived'),
-    ({'bearing_type': 'crb'}, 'is not one of tdirb, trb, trb_pair'),
+    ({'bearing_type': 'crb'}, 'given catalogue-style'),
+    ({'bearing_type': 'crb', 'roller_diameter_m': 0.009, 'pitch_diameter_m': 0.0435,
+      'flange_gap_m': 1e-5}, 'flange_gap_m does not belong'),
+    ({'bearing_type': 'crb', 'roller_diameter_m': 0.009, 'pitch_diameter_m': 0.0435,
+      'inner_raceway_angle_deg': 5.0}, 'has no raceway or roller angles'),
+    ({'inner_raceway_angle_deg': 0.0}, 'needs an angle above 0'),
+    ({'diametral_clearance_m': 1e-5}, 'diametral_clearance_m does not belong'),
+    ({'bearing_type': 'nrb'}, 'is not one of tdirb, trb, trb_pair, crb'),
 ])
 def test_keys_that_do_not_belong_to_the_type_are_refused(overrides, words):
     with pytest.raises(ConfigError, match=words):
@@ -146,6 +153,141 @@ def test_the_node_core_reports_a_refused_dof_as_an_error_naming_it():
 @pytest.mark.parametrize('name', sorted(PRESETS))
 def test_every_preset_loads_and_solves(name):
     model = BearingModel(load_config(PRESETS[name]))
-    result = model.solve(LoadCase.from_components(fx=300e3, fz=200e3, tilt_x=0.0, tilt_y=0.0))
+    case = LoadCase.from_components(fx=5e3, fy=1e3) if model.config.bearing_type == 'crb' \
+        else LoadCase.from_components(fx=300e3, fz=200e3, tilt_x=0.0, tilt_y=0.0)
+    result = model.solve(case)
     assert result.converged, result.status
     assert outer_ring_imbalance(model, result) <= 1e-5
+
+
+# ------------------------------------------------------------------ cylindrical roller bearing
+def _crb(**overrides):
+    return BearingModel(load_config('crb_n305_example', overrides))
+
+
+def iso_two_dof(config, fx, my):
+    """
+    Solve the ISO/TS 16281 2-DOF model of a single-row CRB (written here: the independent check).
+
+    Unknowns: radial displacement d [mm] along x and tilt g [rad] about y. With each roller
+    halfway between equally profiled rings, slice k of roller j (azimuth psi_j, position s_k
+    along the roller, +z) has the total approach (d + g s_k) cos psi_j - s_d/2 - 2 h(s_k) and
+    carries c_s <approach>^(10/9), c_s = 35948 L_we^(8/9) / n_s; Fx = sum q cos psi and
+    My = sum q s_k cos psi (N, N mm). Returns (d, g, slice loads (Z, n_s) [N]).
+    """
+    model = BearingModel(config)
+    g_ = model.geometry
+    z, n_s, l_we = config.rollers_per_row, config.slices, g_.l_we
+    psi = 2.0 * np.pi * np.arange(z) / z
+    s_k = -0.5 * l_we + (np.arange(n_s) + 0.5) * l_we / n_s
+    drop = 2.0 * g_.h_k                                   # the profile at both contacts
+    play = 0.5 * (config.diametral_clearance_m or 0.0) * 1e3
+    c_s = 35948.0 * l_we ** (8.0 / 9.0) / n_s
+    cos = np.cos(psi)[:, None]
+
+    def loads(x):
+        approach = (x[0] + x[1] * s_k) * cos - play - drop
+        q = c_s * np.maximum(approach, 0.0) ** (10.0 / 9.0)
+        k = c_s * 10.0 / 9.0 * np.maximum(approach, 0.0) ** (1.0 / 9.0)
+        residual = np.array([(q * cos).sum() - fx, (q * s_k * cos).sum() - my * 1e3])
+        jac = np.array([[(k * cos * cos).sum(), (k * cos * cos * s_k).sum()],
+                        [(k * cos * cos * s_k).sum(), (k * cos * cos * s_k ** 2).sum()]])
+        return residual, jac, q
+
+    x = np.array([play + 0.01, 0.0])
+    for _ in range(200):
+        residual, jac, q = loads(x)
+        if np.abs(residual).max() < 1e-10 * fx:
+            return x[0], x[1], q
+        step = np.linalg.solve(jac, -residual)
+        x = x + step * min(1.0, 0.005 / max(abs(step[0]), 1e-300))     # 5 um at a time
+    raise AssertionError('the 2-DOF check itself did not converge')
+
+
+@pytest.mark.parametrize('overrides, fx, my', [
+    ({}, 1e3, 0.0),                                   # the published case: one roller loaded
+    ({}, 10e3, 0.0),
+    ({}, 10e3, 5.0),
+    ({}, 6e3, -3.0),
+    ({'crown_profile': 'iso_log', 'diametral_clearance_m': 0.0}, 15e3, 8.0),
+])
+def test_a_crb_reproduces_the_iso_two_dof_model(overrides, fx, my):
+    model = _crb(**overrides)
+    d, g, q = iso_two_dof(model.config, fx, my)
+    r = model.solve(LoadCase.from_components(fx=fx, my=my, y=0.0, tilt_x=0.0), options=TIGHT)
+    assert r.converged, r.status
+    peak = r.outer.max()
+    assert np.abs(r.inner[0] - q.sum(axis=1)).max() <= 1e-5 * peak
+    assert np.abs(r.outer[0] - q.sum(axis=1)).max() <= 1e-5 * peak
+    assert r.displacement[0] * 1e3 == pytest.approx(d, rel=1e-5)
+    assert r.displacement[4] == pytest.approx(g, rel=1e-5, abs=1e-12)
+    loaded = r.outer[0] > 0.0
+    half = 0.5 * g * np.cos(r.azimuth)             # each roller takes half the ring's tilt
+    assert np.abs(r.roller_tilt[0][loaded] - half[loaded]).max() <= 1e-5 * max(abs(g), 1e-9)
+    assert r.displacement[2] == 0.0 and r.controlled[2]          # z held: no rib
+
+
+def test_a_crb_mirrors_under_plus_and_minus_my():
+    model = _crb()
+    plus = model.solve(LoadCase.from_components(fx=8e3, my=4.0, y=0.0, tilt_x=0.0))
+    minus = model.solve(LoadCase.from_components(fx=8e3, my=-4.0, y=0.0, tilt_x=0.0))
+    assert plus.converged and minus.converged
+    assert minus.displacement[4] == pytest.approx(-plus.displacement[4], rel=1e-6)
+    np.testing.assert_allclose(minus.slice_outer, plus.slice_outer[:, :, ::-1], rtol=1e-6,
+                               atol=1e-9 * plus.outer.max())
+
+
+@pytest.mark.parametrize('degrees', [60.0, 120.0, -60.0, 180.0])
+def test_the_load_direction_follows_atan2_of_the_load(degrees):
+    angle = math.radians(degrees)
+    r = _crb().solve(LoadCase.from_components(fx=5e3 * math.cos(angle),
+                                              fy=5e3 * math.sin(angle)))
+    assert r.converged, r.status
+    assert math.degrees(r.rows[0].max_load_azimuth) == pytest.approx(degrees % 360.0, abs=1e-9)
+
+
+def test_a_crb_refuses_an_axial_load_and_says_when_a_free_dof_has_no_stiffness():
+    model = _crb()
+    with pytest.raises(InputError, match='no axial load'):
+        model.solve(LoadCase.from_components(fx=1e3, fz=10.0))
+    # The published case with y and tilt_x free: one roller loaded holds neither.
+    free = model.solve(LoadCase.from_components(fx=1e3))
+    assert free.status is SolveStatus.NO_STIFFNESS and not free.converged
+
+
+def test_crb_seeded_sweep_converges_balanced_and_bounded():
+    rng = np.random.default_rng(20261215)
+    for clearance in (0.0, 10e-6, 50e-6):
+        model = _crb(diametral_clearance_m=clearance, crown_profile='iso_log')
+        for _ in range(20):
+            angle = rng.uniform(0.0, 2.0 * math.pi)
+            force, moment = rng.uniform(3e3, 20e3), rng.uniform(0.0, 10.0)
+            turn = rng.uniform(0.0, 2.0 * math.pi)
+            r = model.solve(LoadCase.from_components(
+                fx=force * math.cos(angle), fy=force * math.sin(angle),
+                mx=moment * math.cos(turn), my=moment * math.sin(turn)))
+            assert r.converged, (clearance, r.status)
+            assert outer_ring_imbalance(model, r) <= 1e-5
+            assert r.evaluations <= 300
+
+
+def test_life_of_a_crb_holds_the_rating_identities_at_one_row():
+    model = _crb(crown_profile='none', diametral_clearance_m=0.0)
+    life = LifeModel(model)
+    assert life.rows == 1 and life.ratings.C_r == 31500.0            # the catalogue value
+    # A load uniform along the roller and equal on all rollers: L = (Q_c / Q_e)^4 exactly.
+    q = 56.7
+    slices = np.full((1, 6, 40), q)
+    parts = life.contributions(slices, slices, np.ones(40))
+    for k, q_c in ((0, life.ratings.Q_ci), (1, life.ratings.Q_ce)):
+        expected = (q_c / (40 * q)) ** 4
+        assert life_from_sums(parts[0, k].sum()) == pytest.approx(expected, rel=1e-12)
+    # The printed equivalents give the raceway and row lives (as the TS reports print them).
+    out = life.evaluate(model.solve(LoadCase.from_components(fx=8e3, my=2.0, y=0.0,
+                                                             tilt_x=0.0)), 1500.0)
+    (row,) = out.rows
+    r = life.ratings
+    assert row.inner.L10r_Mrev == pytest.approx((r.Q_ci / row.Q_e_inner_N) ** 4, rel=1e-9)
+    s = (row.Q_e_inner_N / r.Q_ci) ** 4.5 + (row.Q_e_outer_N / r.Q_ce) ** 4.5
+    assert row.L10r_Mrev == pytest.approx(life_from_sums(s), rel=1e-9)
+    assert out.L10r_Mrev == pytest.approx(row.L10r_Mrev, rel=1e-12)

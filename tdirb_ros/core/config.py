@@ -64,15 +64,22 @@ from .checks import number_problem
 ARRANGEMENTS = ('X', 'O')
 # Bearing types on the one solver: the paper's two-row TDIRB, a single tapered row, and a pair
 # of single tapered bearings at a spacing on one shaft (docs/model.md, Bearing types).
-BEARING_TYPES = ('tdirb', 'trb', 'trb_pair')
-ROWS = {'tdirb': 2, 'trb': 1, 'trb_pair': 2}
-# Keys that only one bearing type reads: any other type refuses them when they are given.
+BEARING_TYPES = ('tdirb', 'trb', 'trb_pair', 'crb')
+TAPERED = ('tdirb', 'trb', 'trb_pair')
+ROWS = {'tdirb': 2, 'trb': 1, 'trb_pair': 2, 'crb': 1}
+# Keys that only some bearing types read: any other type refuses them when they are given.
+RIB_KEYS = ('flange_contact_height_m', 'roller_end_radius_m', 'flange_contact_constant',
+            'flange_gap_m')
 TYPE_KEYS = {'row_offset_m': ('tdirb',), 'arrangement': ('tdirb', 'trb_pair'),
-             'pair_spacing_m': ('trb_pair',)}
+             'pair_spacing_m': ('trb_pair',), 'raceway_clearance_m': TAPERED,
+             'diametral_clearance_m': ('crb',), **{key: TAPERED for key in RIB_KEYS}}
 # What a type starts from beyond the field defaults (the paper's mu = 0.2 is a calibration of
-# its TDIRB, not a bearing property; ISO/TS 16281 stiffness for every other bearing).
-TYPE_DEFAULTS = {'tdirb': {}, 'trb': {'stiffness_law': 'iso', 'friction_coefficient': 0.0},
-                 'trb_pair': {'stiffness_law': 'iso', 'friction_coefficient': 0.0}}
+# its TDIRB, not a bearing property; ISO/TS 16281 stiffness for every other bearing; a
+# cylinder: no angles, the ISO/TS 16281 crown factor of cylindrical rollers).
+_OTHER = {'stiffness_law': 'iso', 'friction_coefficient': 0.0}
+TYPE_DEFAULTS = {'tdirb': {}, 'trb': _OTHER, 'trb_pair': _OTHER,
+                 'crb': {**_OTHER, 'inner_raceway_angle_deg': 0.0, 'outer_raceway_angle_deg': 0.0,
+                         'roller_half_angle_deg': 0.0, 'crown_factor': 0.00035}}
 # The catalogue-style front end: D_we and D_pw instead of the four Table-1 diameters.
 CATALOGUE_KEYS = ('roller_diameter_m', 'pitch_diameter_m')
 TABLE1_DIAMETERS = ('roller_large_diameter_m', 'roller_small_diameter_m',
@@ -81,8 +88,9 @@ TABLE1_DIAMETERS = ('roller_large_diameter_m', 'roller_small_diameter_m',
 PRESET_PATH = Path(__file__).resolve().parent.parent / 'data' / 'paper_tdirb.yaml'
 # Every shipped preset by name (``--config NAME`` takes one).
 PRESETS = {'paper_tdirb': PRESET_PATH,
-           'trb_pair_example': PRESET_PATH.with_name('trb_pair_example.yaml')}
-CROWN_PROFILES = ('iso_log', 'lundberg', 'johns_gohar', 'flat')
+           'trb_pair_example': PRESET_PATH.with_name('trb_pair_example.yaml'),
+           'crb_n305_example': PRESET_PATH.with_name('crb_n305_example.yaml')}
+CROWN_PROFILES = ('iso_log', 'lundberg', 'johns_gohar', 'flat', 'none')   # none = flat
 STIFFNESS_LAWS = ('palmgren', 'iso')
 
 
@@ -114,15 +122,14 @@ class BearingConfig:
                       metadata={'text': True, 'source': 'label only'})
     bearing_type: str = _choice('tdirb', BEARING_TYPES,
                                 "the paper's bearing; trb = one tapered row at z = 0 carrying "
-                                '+Fz, trb_pair = two single tapered bearings at pair_spacing_m')
+                                '+Fz, trb_pair = two single tapered bearings at pair_spacing_m, '
+                                'crb = one row of cylindrical rollers without rib')
     # --- geometry (paper Table 1) ---
     arrangement: str = _choice('X', ARRANGEMENTS, "model.md Frames: TDI rows face-to-face ('X')")
     rollers_per_row: int = _num(40, '-', 3, 500, 'paper Table 1', integer=True)
-    inner_raceway_angle_deg: float = _num(10.8, 'deg', 0.0, 45.0, 'paper Table 1',
-                                          lo_open=True)
-    outer_raceway_angle_deg: float = _num(12.5, 'deg', 0.0, 60.0, 'paper Table 1',
-                                          lo_open=True)
-    roller_half_angle_deg: float = _num(0.85, 'deg', 0.0, 10.0, 'paper Table 1', lo_open=True)
+    inner_raceway_angle_deg: float = _num(10.8, 'deg', 0.0, 45.0, 'paper Table 1 (crb: 0)')
+    outer_raceway_angle_deg: float = _num(12.5, 'deg', 0.0, 60.0, 'paper Table 1 (crb: 0)')
+    roller_half_angle_deg: float = _num(0.85, 'deg', 0.0, 10.0, 'paper Table 1 (crb: 0)')
     effective_roller_length_m: float = _num(0.15875, 'm', 0.0, 2.0, 'paper Table 1',
                                             lo_open=True)
     roller_large_diameter_m: float = _num(0.08344, 'm', 0.0, 1.0, 'paper Table 1',
@@ -184,6 +191,10 @@ class BearingConfig:
                                       'zero clearance (paper: zero axial preload); '
                                       'negative = interference (preload)')
     flange_gap_m: float = _num(0.0, 'm', -1e-3, 1e-3, 'zero rib gap')
+    diametral_clearance_m: Optional[float] = _num(
+        None, 'm', -2e-3, 2e-3, 'crb only: diametral operating clearance s_d, a play of s_d/4 '
+        'at each contact (ISO/TS 16281 eq. 38); null = none; negative = preload',
+        optional=True)
     first_roller_azimuth_rad: float = _num(0.0, 'rad', -math.tau, math.tau,
                                            'roller 0 at the bottom (psi = 0)')
     # --- life and static safety (ISO/TS 16281:2008, ISO 281, ISO 76; docs/life.md) ---
@@ -227,7 +238,7 @@ class BearingConfig:
     @property
     def row_positions_m(self):
         """Return the axial positions of the row centres [m], one per row."""
-        if self.bearing_type == 'trb':
+        if self.rows == 1:
             return (0.0,)
         half = 0.5 * self.pair_spacing_m if self.bearing_type == 'trb_pair' \
             else self.row_offset_m
@@ -368,8 +379,33 @@ def _table1_diameters(c: BearingConfig) -> Dict[str, float]:
             'inner_contact_small_diameter_m': 2.0 * r_im - l_we * math.sin(a_i)}
 
 
+def _check_cylindrical(c: BearingConfig) -> None:
+    """Refuse a cylindrical roller bearing that cannot exist: angles, front end, fit."""
+    for key in ('inner_raceway_angle_deg', 'outer_raceway_angle_deg', 'roller_half_angle_deg'):
+        if getattr(c, key) != 0.0:
+            raise ConfigError(f'{key} = {getattr(c, key):g}: a cylindrical roller bearing (crb) '
+                              'has no raceway or roller angles (0)')
+    if c.pitch_diameter_m is None:
+        raise ConfigError('a cylindrical roller bearing (crb) is given catalogue-style: '
+                          'roller_diameter_m and pitch_diameter_m')
+    if c.pitch_diameter_m <= c.roller_diameter_m:
+        raise ConfigError(f'pitch_diameter_m = {c.pitch_diameter_m:g} must exceed '
+                          f'roller_diameter_m = {c.roller_diameter_m:g}')
+    if c.rollers_per_row * c.roller_diameter_m >= math.pi * c.pitch_diameter_m:
+        raise ConfigError(
+            f'rollers_per_row = {c.rollers_per_row} rollers of {c.roller_diameter_m:g} m do not '
+            f'fit on the pitch circle (circumference {math.pi * c.pitch_diameter_m:.4g} m)')
+
+
 def _check_geometry(c: BearingConfig) -> None:
     """Refuse geometry that cannot exist (docs/model.md, Geometry)."""
+    if c.bearing_type == 'crb':
+        _check_cylindrical(c)
+        return
+    for key in ('inner_raceway_angle_deg', 'outer_raceway_angle_deg', 'roller_half_angle_deg'):
+        if getattr(c, key) <= 0.0:
+            raise ConfigError(f'{key} = {getattr(c, key):g}: a tapered bearing '
+                              f'({c.bearing_type}) needs an angle above 0')
     a_i, a_o = math.radians(c.inner_raceway_angle_deg), math.radians(c.outer_raceway_angle_deg)
     eps = math.radians(c.roller_half_angle_deg)
     # Datasheet angles are rounded to 0.01 deg, so allow that much ((a_o - a_i)/2 = eps).

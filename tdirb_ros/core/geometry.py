@@ -42,6 +42,9 @@ K1_PALMGREN = 3.84e-5 ** (-10.0 / 9.0)
 # ISO/TS 16281: 35948 l^(8/9) for inner + outer in series; split into two equal contacts in
 # series, K1 = 35948 * 2^(10/9)  (model.md Contact).
 K1_ISO = 35948.0 * 2.0 ** (10.0 / 9.0)
+# ISO/TS 16281 eq. (44): the crown factor of rollers longer than 2.5 D_we (the standard's
+# text; a shorter roller, as the paper's, uses crown_factor).
+LONG_ROLLER_CROWN = 0.0005
 
 
 def _jdot(p_r, p_z, n_r, n_z):
@@ -132,13 +135,14 @@ def build_geometry(cfg: BearingConfig) -> Geometry:
     d_max = cfg.roller_large_diameter_m * M_TO_MM
     d_min = cfg.roller_small_diameter_m * M_TO_MM
     d_m = 0.5 * (d_max + d_min)
-    roller_length = (d_max - d_min) / (2.0 * math.tan(eps))
+    cylinder = cfg.bearing_type == 'crb'
+    roller_length = l_we if cylinder else (d_max - d_min) / (2.0 * math.tan(eps))
     r_im = 0.25 * (cfg.inner_contact_large_diameter_m + cfg.inner_contact_small_diameter_m) \
         * M_TO_MM
     h_d = 0.5 * d_m * math.cos(eps)
     r_c = r_im + h_d * math.cos(a_i)
     r_om = r_c + h_d * math.cos(a_o)
-    apex = r_c / math.sin(a_m)
+    apex = math.inf if cylinder else r_c / math.sin(a_m)
     e_mod = cfg.youngs_modulus_pa * PA_TO_MPA
     nu = cfg.poisson_ratio
     e_star = e_mod / (2.0 * (1.0 - nu * nu))
@@ -156,9 +160,13 @@ def build_geometry(cfg: BearingConfig) -> Geometry:
     c_f = (cfg.flange_contact_constant * N_PER_M15_TO_N_PER_MM15
            if cfg.flange_contact_constant is not None
            else 4.0 / 3.0 * e_star * math.sqrt(r_s))                  # sphere on flat
+    if cylinder:
+        c_f = 0.0                                # no rib (NU/N types): never any flange load
 
     signs = (1.0, -1.0) if cfg.arrangement == 'X' else (-1.0, 1.0)   # model.md Frames
     signs = signs[:cfg.rows]                 # a single row is the paper's row 1 (carries +Fz)
+    if cylinder:
+        signs = (-1.0,)                          # s_k then grows towards +z
     z_rows = tuple(z_m * M_TO_MM for z_m in cfg.row_positions_m)
     psi_row = cfg.first_roller_azimuth_rad + 2.0 * math.pi * np.arange(z) / z
     psi = np.tile(psi_row, cfg.rows)
@@ -216,7 +224,8 @@ def build_geometry(cfg: BearingConfig) -> Geometry:
         dl=dl, s_k=s_k, h_k=h_k, roller_end_radius=r_s, flange_height=h_f, mu0=mu0, c_f=c_f,
         mu=cfg.friction_coefficient, friction_mobilisation=cfg.friction_mobilisation_load_n,
         light_load=cfg.light_load_n,
-        clearance=cfg.raceway_clearance_m * M_TO_MM,
+        clearance=(0.25 * cfg.diametral_clearance_m if cfg.diametral_clearance_m is not None
+                   else cfg.raceway_clearance_m) * M_TO_MM,       # crb: s_d/4 per contact
         flange_gap=cfg.flange_gap_m * M_TO_MM, psi=psi, sign=sign, n_i=n_i, n_o=n_o,
         b_f=b_f, f_i=f_i, f_o=f_o, t_matrix=t_matrix, r_eq_i=r_eq_i, r_eq_o=r_eq_o,
         k_reg=k_reg)
@@ -224,13 +233,15 @@ def build_geometry(cfg: BearingConfig) -> Geometry:
 
 def _crown_drop(cfg, s_k, l_we, d_we, e_mod, e_star, r_c, h_d, a_i, eps):
     """Crown drop h(s_k) in mm, the same at the inner and the outer contact (S-7)."""
-    if cfg.crown_profile == 'flat':
+    if cfg.crown_profile in ('flat', 'none'):
         return np.zeros_like(s_k)
     x = 2.0 * s_k / l_we
     if cfg.crown_profile == 'iso_log':
-        straight = max(l_we - 2.5 * d_we, 0.0)          # ISO/TS 16281: straight central part
+        straight = max(l_we - 2.5 * d_we, 0.0)
         if straight > 0.0:
+            # ISO/TS 16281 eq. (44), long rollers: a straight centre part and 0.0005 D_we.
             x = np.clip((np.abs(s_k) - 0.5 * straight) / (1.25 * d_we), 0.0, None)
+            return LONG_ROLLER_CROWN * d_we * np.log(1.0 / (1.0 - x * x))
         return cfg.crown_factor * d_we * np.log(1.0 / (1.0 - x * x))
     q_d = cfg.crown_design_load_n                        # N
     a_coef = 2.0 * q_d * (1.0 - cfg.poisson_ratio ** 2) / (math.pi * e_mod * l_we)

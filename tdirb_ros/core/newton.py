@@ -88,6 +88,9 @@ COLD_START_MM = 0.03
 # Secant steps of the search for the ring motion that takes up a clearance (a few suffice: the
 # deepest approach is piecewise linear in the motion).
 PLAY_SECANT_STEPS = 6
+# A free DOF whose condensed stiffness is below this share of the stiffest has none (the
+# contact tangents of the rollers that hold it are zero, not merely small).
+NO_STIFFNESS_RATIO = 1e-9
 # Ring residual (scaled) below which rollers frozen at the slicing limit stay frozen.
 PERSISTENT_FREEZE_BELOW = 1e-4
 # A rough run (a start for the fast path) gives up when after ROUGH_PATIENCE iterations the
@@ -188,6 +191,46 @@ def close_play(rollers: RollerSolver, delta, direction):
     return trial, w
 
 
+def condense(rollers: RollerSolver, ev, accepted=None, locked=None):
+    """
+    Condensed ring tangent K_c (5, 5) and the rollers' condensed residual (5,) (S-14).
+
+    Block elimination in one pass: x = A^-1 [P T | R] (n, 3, 6) and y = P x give the condensed
+    tangent -T^T P (I + A^-1 P) T and T^T P A^-1 R together; x is returned for the roller
+    predictor dw = -A^-1 (R + P T d_delta) = -x [d_delta; 1]. Rollers in ``accepted`` keep
+    their residual out of it, rollers in ``locked`` their tilt (see :func:`joint_step`).
+    """
+    p_t = ev.p @ rollers.geometry.t_matrix                       # (n, 3, 5)
+    x = inverse_batched(ev.a, locked) @ np.concatenate([p_t, ev.r[:, :, None]], axis=2)
+    if accepted is not None:
+        x[accepted, :, 5] = 0.0
+    y = ev.p @ x
+    y[:, :, :5] += p_t
+    condensed = rollers.contact.t_flat_t @ y.reshape(-1, 6)      # (5, 6)
+    return -condensed[:, :5], condensed[:, 5], x
+
+
+def stiffless_dof(rollers: RollerSolver, ev, free) -> Optional[int]:
+    """
+    Return a free DOF that the condensed tangent at ``ev`` leaves without stiffness, or None.
+
+    The tangent is compared in like units (tilts over the pitch radius, N/mm throughout): an
+    eigenvalue below NO_STIFFNESS_RATIO of the largest is none; its DOF is the largest
+    component of that eigenvector.
+    """
+    idx = np.flatnonzero(free)
+    if idx.size == 0:
+        return None
+    units = np.array([1.0, 1.0, 1.0, 1.0 / rollers.geometry.r_c, 1.0 / rollers.geometry.r_c])
+    k_c = condense(rollers, ev)[0][np.ix_(idx, idx)] * np.outer(units[idx], units[idx])
+    values, vectors = np.linalg.eigh(0.5 * (k_c + k_c.T))
+    scale = np.abs(values).max()
+    weakest = int(np.argmin(np.abs(values)))
+    if scale > 0.0 and abs(values[weakest]) > NO_STIFFNESS_RATIO * scale:
+        return None
+    return int(idx[np.argmax(np.abs(vectors[:, weakest]))])
+
+
 def joint_step(rollers: RollerSolver, ev, r_g, free, scale, limits, fixed=None, accepted=None,
                locked=None):
     """
@@ -202,19 +245,8 @@ def joint_step(rollers: RollerSolver, ev, r_g, free, scale, limits, fixed=None, 
     A); they only follow the ring. Rollers in ``locked`` keep their tilt (their tangent is
     condensed over the translations only).
     """
-    cm = rollers.contact
-    # Block elimination in one pass: x = A^-1 [P T | R] (n, 3, 6) and y = P x give the
-    # condensed tangent T^T P (I + A^-1 P) T and T^T P A^-1 R together, and the roller
-    # predictor dw = -A^-1 (R + P T d_delta) = -x [d_delta; 1].
-    p_t = ev.p @ rollers.geometry.t_matrix                       # (n, 3, 5)
-    x = inverse_batched(ev.a, locked) @ np.concatenate([p_t, ev.r[:, :, None]], axis=2)
-    if accepted is not None:
-        x[accepted, :, 5] = 0.0
-    y = ev.p @ x
-    y[:, :, :5] += p_t
-    condensed = cm.t_flat_t @ y.reshape(-1, 6)                    # (5, 6)
-    k_c = -condensed[:, :5]
-    rhs = condensed[:, 5] - r_g
+    k_c, condensed_r, x = condense(rollers, ev, accepted, locked)
+    rhs = condensed_r - r_g
     extended = np.zeros(6)                                        # (d_delta, 1)
     extended[5] = 1.0
     step = extended[:5]
@@ -231,7 +263,7 @@ def joint_step(rollers: RollerSolver, ev, r_g, free, scale, limits, fixed=None, 
     ratio = float((np.abs(step) / limits).max())
     if ratio > 1.0:
         step /= ratio
-    du = cm.u(step)
+    du = rollers.contact.u(step)
     d_w = -(x @ extended)
     return step, d_w, du, ratio > 1.0
 
@@ -323,7 +355,7 @@ def fast_newton(rollers: RollerSolver, loads, free, delta, w, target, opts: Solv
         d_w = clip_to_ring(du, d_w, FAST_ROLLER_REACH, 0.5 * g.l_we)
         both = (ev.q_i > 0.0) & (ev.q_o > 0.0)
         idle = None if both.all() else ~both[:, None]
-        unseated = np.flatnonzero(both & (ev.q_f == 0.0))
+        unseated = np.flatnonzero(both & (ev.q_f == 0.0)) if g.c_f > 0.0 else ()
         # Backtrack the joint step while the ring residual grows by more than FAST_GROWTH (a
         # roller entering or leaving contact at the edge of the load zone makes the full step
         # overshoot).
@@ -336,7 +368,7 @@ def fast_newton(rollers: RollerSolver, loads, free, delta, w, target, opts: Solv
             u_try = cm.u(delta_try)
             if idle is not None:
                 w_try = np.where(idle, rollers.rest_pose(u_try), w_try)
-            if unseated.size:
+            if len(unseated):
                 w_try[unseated] = rollers.rib_seat(unseated, u_try[unseated], w_try[unseated],
                                                    ev.q_o[unseated])
             ev_try = cm.evaluate(cm.rollers, u_try - w_try, w_try)

@@ -67,6 +67,7 @@ class SolveStatus(enum.StrEnum):
     TIME_LIMIT = 'time_limit'
     FAST_FAILED = 'fast_failed'
     UNRESOLVED_ROLLERS = 'unresolved_rollers'
+    NO_STIFFNESS = 'no_stiffness'
 
     @property
     def converged(self) -> bool:
@@ -92,6 +93,9 @@ _STATUS_MESSAGES = {
     SolveStatus.UNRESOLVED_ROLLERS: 'not converged: the ring is balanced, but some rollers have '
                                     'no moment equilibrium under the friction law at this '
                                     'slicing (their tilts are held; more slices resolve them)',
+    SolveStatus.NO_STIFFNESS: 'not converged: a free DOF has no stiffness at this load (too '
+                              'few rollers loaded to hold it): prescribe it, e.g. y and tilt_x '
+                              'of a single row loaded along x',
 }
 
 

@@ -40,7 +40,8 @@ from .geometry import build_geometry
 from .linalg import solve_batched
 from .loadcase import InputError, LoadCase, SolverOptions
 from .newton import (cold_start, continuation, fast_newton, FAST_ROLLER_REACH, joint_step,
-                     nested_newton, PERSISTENT_FREEZE_BELOW, RING_STEP_LIMITS, scales)
+                     nested_newton, PERSISTENT_FREEZE_BELOW, RING_STEP_LIMITS, scales,
+                     stiffless_dof)
 from .results import build_result, SolveResult, SolveState, SolveStatus, WarmCache
 from .rollers import clip_to_ring, RollerSolver
 from .units import DISPLACEMENT_TO_INTERNAL, LOAD_TO_INTERNAL
@@ -116,6 +117,7 @@ class BearingModel:
         problem = self.case_problem(case)
         if problem:
             raise InputError(problem)
+        case = self.implied(case)
         opts = options if options is not None else SolverOptions()
         t0 = time.perf_counter()
         loads = np.array(case.loads) * LOAD_TO_INTERNAL
@@ -131,9 +133,15 @@ class BearingModel:
         shaft's other bearing sets its tilts: they must be prescribed), and its axial DOF has
         stiffness only under an axial load that presses the row together (+Fz).
         """
+        free = case.free
+        if self.config.bearing_type == 'crb':
+            if free[2] and case.loads[2] != 0.0:
+                return (f'a cylindrical roller bearing without rib carries no axial load: Fz '
+                        f'= {case.loads[2]:g} N must be 0 (NJ/NUP rib contact is not '
+                        'modelled); its z is held at 0 unless prescribed')
+            return None
         if self.geometry.n_rows == 2:
             return None
-        free = case.free
         if free[3] or free[4]:
             return ('a single tapered row (bearing_type trb) is no tilt support on its own: '
                     "prescribe tilt_x and tilt_y (the shaft's other bearing sets them)")
@@ -142,6 +150,19 @@ class BearingModel:
                     f'{case.loads[2]:g} N would lift it off; load it with Fz > 0 or '
                     'prescribe z')
         return None
+
+    def implied(self, case: LoadCase) -> LoadCase:
+        """
+        Return ``case`` with what the bearing type implies: a CRB's z held at 0 if free.
+
+        Without rib, no roller resists an axial motion of the ring (Fz = 0 is checked by
+        :meth:`case_problem`).
+        """
+        if self.config.bearing_type == 'crb' and case.prescribed[2] is None:
+            prescribed = list(case.prescribed)
+            prescribed[2] = 0.0
+            return LoadCase(case.loads, tuple(prescribed))
+        return case
 
     def _solve(self, case, start, opts, t0, loads, q_m) -> SolveResult:
         """Run the strategies of :meth:`solve` (the friction mobilisation ``q_m`` is set)."""
@@ -229,6 +250,11 @@ class BearingModel:
                                            log)
         if not out.status.converged:
             out = log.best(out.status) or out
+        elif self.geometry.n_rows == 1 \
+                and stiffless_dof(self.rollers, out.evaluation, free) is not None:
+            # One row can leave a free DOF without any stiffness (one roller loaded): that
+            # state is no answer, however small its residual.
+            out = out._replace(status=SolveStatus.NO_STIFFNESS)
         spent = log.spent
         cache = WarmCache(self.geometry, out.evaluation, loads, free, out.delta.copy(), q_m)
         evaluations = (self.contact.evaluated_rollers - evaluated0) / self.geometry.n_total

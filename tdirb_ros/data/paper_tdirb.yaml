@@ -5,12 +5,12 @@
 # Written from tdirb_ros/core/config.py by render_preset(); a test holds the two equal.
 
 name: 'Timken LM287649D (seed paper, Table 1)'  # label only
-bearing_type: 'tdirb'  # one of tdirb|trb|trb_pair; the paper's bearing; trb = one tapered row at z = 0 carrying +Fz, trb_pair = two single tapered bearings at pair_spacing_m
+bearing_type: 'tdirb'  # one of tdirb|trb|trb_pair|crb; the paper's bearing; trb = one tapered row at z = 0 carrying +Fz, trb_pair = two single tapered bearings at pair_spacing_m, crb = one row of cylindrical rollers without rib
 arrangement: 'X'  # one of X|O; model.md Frames: TDI rows face-to-face ('X')
 rollers_per_row: 40  # [-] range 3..500; paper Table 1
-inner_raceway_angle_deg: 10.8  # [deg] range 0..45; paper Table 1
-outer_raceway_angle_deg: 12.5  # [deg] range 0..60; paper Table 1
-roller_half_angle_deg: 0.85  # [deg] range 0..10; paper Table 1
+inner_raceway_angle_deg: 10.8  # [deg] range 0..45; paper Table 1 (crb: 0)
+outer_raceway_angle_deg: 12.5  # [deg] range 0..60; paper Table 1 (crb: 0)
+roller_half_angle_deg: 0.85  # [deg] range 0..10; paper Table 1 (crb: 0)
 effective_roller_length_m: 0.15875  # [m] range 0..2; paper Table 1
 roller_large_diameter_m: 0.08344  # [m] range 0..1; paper Table 1
 roller_small_diameter_m: 0.07849  # [m] range 0..1; paper Table 1
@@ -23,7 +23,7 @@ pitch_diameter_m: null  # [m] range 0..40; catalogue front end: pitch diameter D
 youngs_modulus_pa: 208000000000.0  # [Pa] range 1e+09..1e+12; paper Table 1
 poisson_ratio: 0.3  # [-] range 0..0.5; paper Table 1
 slices: 30  # [-] range 2..400; 30 slices are within 0.2 % of 120 in case (a) (check C9)
-crown_profile: 'iso_log'  # one of iso_log|lundberg|johns_gohar|flat; paper uses a fully logarithmic roller (ISO/TS 16281)
+crown_profile: 'iso_log'  # one of iso_log|lundberg|johns_gohar|flat|none; paper uses a fully logarithmic roller (ISO/TS 16281)
 crown_factor: 0.00045  # [-] range 0..0.01; ISO/TS 16281 value for tapered rollers
 crown_design_load_n: 100000.0  # [N] range 0..1e+09; our choice: ~ peak roller load of paper case (a); used only by the lundberg and johns_gohar crowns
 stiffness_law: 'palmgren'  # one of palmgren|iso; Palmgren/Harris K1 = (3.84e-5)^(-10/9)
@@ -35,6 +35,7 @@ roller_end_radius_m: null  # [m] range 0..1000; default 0.9 x (apex distance + L
 flange_contact_constant: null  # [N/m^1.5] range 0..1e+30; default (4/3) E* sqrt(R_s), sphere on flat
 raceway_clearance_m: 0.0  # [m] range -0.001..0.001; zero clearance (paper: zero axial preload); negative = interference (preload)
 flange_gap_m: 0.0  # [m] range -0.001..0.001; zero rib gap
+diametral_clearance_m: null  # [m] range -0.002..0.002; crb only: diametral operating clearance s_d, a play of s_d/4 at each contact (ISO/TS 16281 eq. 38); null = none; negative = preload
 first_roller_azimuth_rad: 0.0  # [rad] range -6.28319..6.28319; roller 0 at the bottom (psi = 0)
 dynamic_rating_n: null  # [N] range 0..1e+10; catalogue C_r of the whole bearing (trb_pair: of each of the two); null = computed by ISO 281 (L10r scales with C_r^4: use the manufacturer's value)
 static_rating_n: null  # [N] range 0..1e+10; catalogue C_0r; null = computed by ISO 76 (information only)
