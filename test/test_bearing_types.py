@@ -12,13 +12,17 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""More bearings on one solver: a single tapered row, a pair of single tapered bearings."""
+"""More bearings on one solver: one tapered row, a pair of single tapered bearings, a CRB."""
 
+import csv
 import math
 
 import numpy as np
 import pytest
+from rosbags.rosbag2 import Reader
 
+from tdirb_ros.bag_replay import TYPESTORE
+from tdirb_ros.cli import main
 from tdirb_ros.core import BearingConfig, BearingModel, ConfigError, InputError, LoadCase, \
     SolverOptions, SolveStatus
 from tdirb_ros.core.config import load_config, PRESETS
@@ -27,6 +31,7 @@ from tdirb_ros.health import ERROR
 from tdirb_ros.messages import WrenchSample
 from tdirb_ros.monitor import MonitorCore
 from tdirb_ros.settings import MonitorSettings
+from tools.bagtools import Sample, START_NS, write_bag
 from tools.robustness import outer_ring_imbalance
 
 # The paper's row 1 as one row: the same stiffness law and friction as the TDIRB.
@@ -291,3 +296,28 @@ def test_life_of_a_crb_holds_the_rating_identities_at_one_row():
     s = (row.Q_e_inner_N / r.Q_ci) ** 4.5 + (row.Q_e_outer_N / r.Q_ce) ** 4.5
     assert row.L10r_Mrev == pytest.approx(life_from_sums(s), rel=1e-9)
     assert out.L10r_Mrev == pytest.approx(row.L10r_Mrev, rel=1e-12)
+
+
+@pytest.mark.parametrize('preset, wrench, tilt', [
+    ('crb_n305_example', (6e3, 1.5e3, 0.0, 2.0, -1.0, 0.0), None),
+    ('trb_pair_example', (400e3, 0.0, 150e3, 0.0, 60e3, 0.0), None),
+    ('paper_tdirb', (1090e3, 0.0, 350e3, 0.0, 0.0, 0.0), (0.0, 1e-3)),
+])
+def test_replay_takes_any_preset_with_one_table_row_and_status_per_row(tmp_path, preset,
+                                                                       wrench, tilt):
+    samples = [Sample(START_NS + k * 50_000_000, wrench, tilt) for k in range(10)]
+    write_bag(tmp_path / 'in', samples)
+    table = tmp_path / 'wrenches.csv'
+    assert main(['replay', str(tmp_path / 'in'), '-o', str(tmp_path / 'out'), '--config',
+                 preset, '--table', str(table)]) == 0
+    with open(table, newline='') as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 10 and all(r['converged'] == 'True' for r in rows)
+    n_rows = BearingModel(load_config(preset)).geometry.n_rows
+    # The layout keeps both row columns; a one-row bearing leaves row 2's empty.
+    assert all((r['row2_max_load_n'] == '') == (n_rows == 1) for r in rows)
+    with Reader(tmp_path / 'out') as reader:
+        conns = [c for c in reader.connections if c.topic == '/diagnostics']
+        names = {s.name.rsplit(': ', 1)[-1] for _, _, raw in reader.messages(connections=conns)
+                 for s in TYPESTORE.deserialize_cdr(raw, conns[0].msgtype).status}
+    assert {f'row {k}' for k in range(1, n_rows + 1)} <= names and f'row {n_rows + 1}' not in names
