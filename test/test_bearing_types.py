@@ -321,3 +321,33 @@ def test_replay_takes_any_preset_with_one_table_row_and_status_per_row(tmp_path,
         names = {s.name.rsplit(': ', 1)[-1] for _, _, raw in reader.messages(connections=conns)
                  for s in TYPESTORE.deserialize_cdr(raw, conns[0].msgtype).status}
     assert {f'row {k}' for k in range(1, n_rows + 1)} <= names and f'row {n_rows + 1}' not in names
+
+
+def test_a_crown_table_is_interpolated_to_the_slices_from_yaml_or_csv(tmp_path):
+    # The ISO log crown of the N305 rollers tabulated at the slice centres gives it back (to
+    # rounding); a straight taper is linear between its two points.
+    reference = _crb(crown_profile='iso_log').geometry
+    s = reference.s_k * 1e-3
+    points = [[float(a), float(b)] for a, b in zip(s, reference.h_k * 1e-3)]
+    table = _crb(crown_profile='table', crown_table=points).geometry
+    assert np.abs(table.h_k - reference.h_k).max() <= 1e-15
+    edge = 0.5 * reference.l_we * 1e-3
+    taper = _crb(crown_profile='table', crown_table=[[-edge, 0.0], [edge, 2e-6]]).geometry
+    np.testing.assert_allclose(taper.h_k * 1e-3, 1e-6 * (1.0 + s / edge), rtol=1e-12)
+    (tmp_path / 'crown.csv').write_text('s_m,drop_m\n' + '\n'.join(f'{a!r},{b!r}'
+                                                                   for a, b in points))
+    (tmp_path / 'crb.yaml').write_text(PRESETS['crb_n305_example'].read_text().replace(
+        "crown_profile: 'none'", "crown_profile: 'table'\ncrown_table: crown.csv"))
+    assert np.array_equal(BearingModel(load_config(tmp_path / 'crb.yaml')).geometry.h_k,
+                          table.h_k)
+
+
+@pytest.mark.parametrize('table, words', [
+    ([[-0.001, 0.0], [0.001, 0.0]], 'but the slice centres reach'),
+    ([[0.01, 0.0], [-0.01, 0.0]], 'must increase strictly'),
+    ([[-0.01, 0.0], [0.01, 'x']], 'pairs \\[s, drop\\] of numbers'),
+    ([[-0.01, 0.0], [0.01, 0.1]], 'drops must lie in'),
+])
+def test_a_bad_crown_table_is_refused(table, words):
+    with pytest.raises(ConfigError, match=words):
+        _crb(crown_profile='table', crown_table=table)

@@ -90,7 +90,7 @@ PRESET_PATH = Path(__file__).resolve().parent.parent / 'data' / 'paper_tdirb.yam
 PRESETS = {'paper_tdirb': PRESET_PATH,
            'trb_pair_example': PRESET_PATH.with_name('trb_pair_example.yaml'),
            'crb_n305_example': PRESET_PATH.with_name('crb_n305_example.yaml')}
-CROWN_PROFILES = ('iso_log', 'lundberg', 'johns_gohar', 'flat', 'none')   # none = flat
+CROWN_PROFILES = ('iso_log', 'lundberg', 'johns_gohar', 'flat', 'none', 'table')  # none = flat
 STIFFNESS_LAWS = ('palmgren', 'iso')
 
 
@@ -160,6 +160,12 @@ class BearingConfig:
                        '(check C9)', integer=True)
     crown_profile: str = _choice('iso_log', CROWN_PROFILES,
                                  'paper uses a fully logarithmic roller (ISO/TS 16281)')
+    crown_table: Optional[Any] = field(default=None, metadata={
+        'table': True, 'unit': 'm', 'range': (0.0, 1e-3),
+        'source': "crown_profile 'table' only: the drop of each contact (the range) at "
+                  'positions along the roller from its centre (towards +s), as [[s, drop], '
+                  '...] or the path of a two-column CSV (relative to the YAML file); linear '
+                  'between the points, which must span every slice centre'})
     crown_factor: float = _num(0.00045, '-', 0.0, 0.01,
                                'ISO/TS 16281 value for tapered rollers')
     crown_design_load_n: float = _num(100e3, 'N', 0.0, 1e9,
@@ -225,6 +231,7 @@ class BearingConfig:
         if self.pitch_diameter_m is not None:
             for key, value in _table1_diameters(self).items():
                 object.__setattr__(self, key, value)        # derived: one source
+        object.__setattr__(self, 'crown_table', _crown_table(self))
         if (self.bearing_type == 'trb_pair') != (self.pair_spacing_m is not None):
             raise ConfigError('pair_spacing_m is required for bearing_type trb_pair and '
                               'read by no other type')
@@ -344,6 +351,8 @@ def _parse_scalar(text: str) -> Any:
 def _check_field(f: dataclasses.Field, value: Any) -> None:
     meta = f.metadata
     name = f.name
+    if meta.get('table'):
+        return                                  # checked by _crown_table
     if meta.get('text'):
         if not isinstance(value, str):
             raise ConfigError(f'{name} must be a string, not {value!r}')
@@ -377,6 +386,51 @@ def _table1_diameters(c: BearingConfig) -> Dict[str, float]:
             'roller_small_diameter_m': d_we - l_we * math.tan(eps),
             'inner_contact_large_diameter_m': 2.0 * r_im + l_we * math.sin(a_i),
             'inner_contact_small_diameter_m': 2.0 * r_im - l_we * math.sin(a_i)}
+
+
+def _crown_table(c: BearingConfig):
+    """Return the crown table as ((s, drop), ...) in m, read and checked, or None."""
+    table = c.crown_table
+    if (c.crown_profile == 'table') != (table is not None):
+        raise ConfigError("crown_table is required for crown_profile 'table' and read by no "
+                          'other profile')
+    if table is None:
+        return None
+    if isinstance(table, (str, Path)):
+        table = _read_crown_csv(Path(table))
+    try:
+        points = tuple((float(s), float(drop)) for s, drop in table)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f'crown_table must be pairs [s, drop] of numbers: {err}') from err
+    if len(points) < 2 or not all(map(math.isfinite, (v for p in points for v in p))):
+        raise ConfigError('crown_table needs at least two finite points [s, drop]')
+    if any(b[0] <= a[0] for a, b in zip(points, points[1:])):
+        raise ConfigError('crown_table positions must increase strictly')
+    if any(drop < 0.0 or drop > 1e-3 for _, drop in points):
+        raise ConfigError('crown_table drops must lie in 0..1e-3 m')
+    # Every slice centre must lie inside the table (no extrapolation; 1e-9 L_we for rounding).
+    edge = 0.5 * c.effective_roller_length_m * (1.0 - 1.0 / c.slices) \
+        - 1e-9 * c.effective_roller_length_m
+    if points[0][0] > -edge or points[-1][0] < edge:
+        raise ConfigError(f'crown_table spans {points[0][0]:g}..{points[-1][0]:g} m but the '
+                          f'slice centres reach +-{edge:.6g} m')
+    return points
+
+
+def _read_crown_csv(path: Path):
+    """Read a two-column CSV (s [m], drop [m]); a first line that is not numbers is a header."""
+    try:
+        lines = path.read_text(encoding='utf-8-sig').splitlines()
+    except OSError as err:
+        raise ConfigError(f'cannot read crown_table {path}: {err.strerror}') from err
+    rows = [line.replace(';', ',').split(',') for line in lines if line.strip()]
+    try:
+        float(rows[0][0])
+    except (ValueError, IndexError):
+        rows = rows[1:]
+    if any(len(row) != 2 for row in rows):
+        raise ConfigError(f'crown_table {path}: every line must hold two columns, s and drop')
+    return rows
 
 
 def _check_cylindrical(c: BearingConfig) -> None:
@@ -518,6 +572,9 @@ def load_config(path: Optional[Path] = None,
         if not isinstance(data, dict):
             raise ConfigError(f'{path}: expected a mapping of key: value, '
                               f'got {type(data).__name__}')
+        table = data.get('crown_table')
+        if isinstance(table, str) and not Path(table).is_absolute():
+            data['crown_table'] = str(path.parent / table)     # relative to the YAML file
         try:
             base = base.with_overrides(data)
         except ConfigError as err:

@@ -235,6 +235,9 @@ def _crown_drop(cfg, s_k, l_we, d_we, e_mod, e_star, r_c, h_d, a_i, eps):
     """Crown drop h(s_k) in mm, the same at the inner and the outer contact (S-7)."""
     if cfg.crown_profile in ('flat', 'none'):
         return np.zeros_like(s_k)
+    if cfg.crown_profile == 'table':             # linear between the points (config checks)
+        points = np.array(cfg.crown_table) * M_TO_MM
+        return np.interp(s_k, points[:, 0], points[:, 1])
     x = 2.0 * s_k / l_we
     if cfg.crown_profile == 'iso_log':
         straight = max(l_we - 2.5 * d_we, 0.0)

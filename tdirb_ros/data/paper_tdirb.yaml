@@ -23,7 +23,8 @@ pitch_diameter_m: null  # [m] range 0..40; catalogue front end: pitch diameter D
 youngs_modulus_pa: 208000000000.0  # [Pa] range 1e+09..1e+12; paper Table 1
 poisson_ratio: 0.3  # [-] range 0..0.5; paper Table 1
 slices: 30  # [-] range 2..400; 30 slices are within 0.2 % of 120 in case (a) (check C9)
-crown_profile: 'iso_log'  # one of iso_log|lundberg|johns_gohar|flat|none; paper uses a fully logarithmic roller (ISO/TS 16281)
+crown_profile: 'iso_log'  # one of iso_log|lundberg|johns_gohar|flat|none|table; paper uses a fully logarithmic roller (ISO/TS 16281)
+crown_table: null  # [m] range 0..0.001; crown_profile 'table' only: the drop of each contact (the range) at positions along the roller from its centre (towards +s), as [[s, drop], ...] or the path of a two-column CSV (relative to the YAML file); linear between the points, which must span every slice centre
 crown_factor: 0.00045  # [-] range 0..0.01; ISO/TS 16281 value for tapered rollers
 crown_design_load_n: 100000.0  # [N] range 0..1e+09; our choice: ~ peak roller load of paper case (a); used only by the lundberg and johns_gohar crowns
 stiffness_law: 'palmgren'  # one of palmgren|iso; Palmgren/Harris K1 = (3.84e-5)^(-10/9)
