@@ -114,6 +114,8 @@ def test_each_type_starts_from_its_own_defaults():
     (LoadCase.from_components(fx=300e3, fz=200e3, my=1e3), 'no tilt support'),
     (LoadCase.from_components(fx=300e3, fz=-200e3, tilt_x=0.0, tilt_y=0.0), 'towards \\+z'),
     (LoadCase.from_components(fx=300e3, tilt_x=0.0, tilt_y=0.0), 'Fz = 0 N'),
+    # 300 kN radial: at least 300 kN x tan(12.5 deg) = 66.5 kN axial, whatever the load zone.
+    (LoadCase.from_components(fx=300e3, fz=60e3, tilt_x=0.0, tilt_y=0.0), 'Fr tan\\(alpha_o'),
 ])
 def test_a_single_row_refuses_a_dof_without_stiffness(case, words):
     model = BearingModel(BearingConfig().with_overrides({'bearing_type': 'trb'}))

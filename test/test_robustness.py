@@ -21,7 +21,8 @@ import pytest
 
 from tdirb_ros.core import BearingConfig, BearingModel, LoadCase, SolverOptions, SolveStatus
 from tdirb_ros.core import newton
-from tools.robustness import CELLS, outer_ring_imbalance, random_cases, sweep
+from tools.robustness import CELLS, ONE_ROW_CELLS, outer_ring_imbalance, pressed, \
+    random_cases, sweep
 
 CASES_PER_CELL = 12
 # The worst cold solve of a sweep, in whole-bearing evaluations (machine-free), for every cell,
@@ -32,7 +33,16 @@ MAX_EVALUATIONS = 300
 @pytest.mark.parametrize('prescribed', [False, True], ids=['free', 'prescribed'])
 @pytest.mark.parametrize('name, overrides', CELLS, ids=[name for name, _ in CELLS])
 def test_seeded_sweep_converges_balanced_and_bounded(name, overrides, prescribed):
-    stats = sweep(overrides, random_cases(CASES_PER_CELL, prescribed))
+    _check_sweep(overrides, random_cases(CASES_PER_CELL, prescribed))
+
+
+@pytest.mark.parametrize('name, overrides', ONE_ROW_CELLS, ids=[n for n, _ in ONE_ROW_CELLS])
+def test_seeded_sweep_of_one_tapered_row(name, overrides):
+    _check_sweep(overrides, pressed(random_cases(CASES_PER_CELL, True)))
+
+
+def _check_sweep(overrides, cases):
+    stats = sweep(overrides, cases)
     assert stats.failed == 0, stats.statuses
     # The outer-ring check (C5) holds on every solve: 1e-5 of F_ref.
     assert max(stats.imbalance) <= 1e-5

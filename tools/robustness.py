@@ -53,7 +53,29 @@ CELLS: Tuple[Tuple[str, Dict], ...] = (
     ('clearance 200 um', {'raceway_clearance_m': 200e-6}),
     ('preload -50 um', {'raceway_clearance_m': -50e-6}),
     ('arrangement O', {'arrangement': 'O'}),
+    ('trb_pair 1.2 m X', {'bearing_type': 'trb_pair', 'pair_spacing_m': 1.2}),
+    ('trb_pair 1.2 m O', {'bearing_type': 'trb_pair', 'pair_spacing_m': 1.2,
+                          'arrangement': 'O'}),
 )
+# One tapered row takes prescribed tilts only, and an axial load that presses it (|Fz|).
+ONE_ROW_CELLS: Tuple[Tuple[str, Dict], ...] = (
+    ('trb (one row), |Fz|', {'bearing_type': 'trb'}),
+)
+
+
+def pressed(cases: List[LoadCase], alpha_o_deg: float = 12.5) -> List[LoadCase]:
+    """
+    Return ``cases`` with Fz made what a single tapered row can carry: at least 1.1 Fr tan a_o.
+
+    Each roller hands its load to the cup along the cup angle, so Fz >= Fr tan(alpha_o)
+    however the load is shared; 10 % above that keeps a load zone of more than one roller.
+    """
+    out = []
+    for c in cases:
+        least = 1.1 * math.hypot(*c.loads[:2]) * math.tan(math.radians(alpha_o_deg))
+        out.append(LoadCase(c.loads[:2] + (max(abs(c.loads[2]), least),) + c.loads[3:],
+                            c.prescribed))
+    return out
 
 
 def random_cases(n: int, prescribed: bool, seed: int = SEED) -> List[LoadCase]:
@@ -121,17 +143,20 @@ def table(n: int, out=sys.stderr) -> List[str]:
     lines = ['| setting | tilt | cases | not converged | median / p99 / max evaluations | '
              'median / max time ms | worst outer-ring imbalance / F_ref |',
              '|---|---|---|---|---|---|---|']
-    for name, overrides in CELLS:
-        for prescribed in (False, True):
-            stats = sweep(overrides, random_cases(n, prescribed))
-            ev, t = np.array(stats.evaluations), np.array(stats.times) * 1e3
-            reasons = sorted({s for s in stats.statuses if not s.startswith('converged')})
-            failed = f'{stats.failed}' + (f' ({", ".join(reasons)})' if reasons else '')
-            lines.append(f'| {name} | {"prescribed" if prescribed else "free"} | {n} | '
-                         f'{failed} | {np.median(ev):.0f} / {np.percentile(ev, 99):.0f} / '
-                         f'{ev.max():.0f} | {np.median(t):.1f} / {t.max():.0f} | '
-                         f'{max(stats.imbalance, default=0.0):.1e} |')
-            print(lines[-1], file=out, flush=True)
+    runs = [(name, overrides, prescribed, random_cases(n, prescribed))
+            for name, overrides in CELLS for prescribed in (False, True)]
+    runs += [(name, overrides, True, pressed(random_cases(n, True)))
+             for name, overrides in ONE_ROW_CELLS]
+    for name, overrides, prescribed, cases in runs:
+        stats = sweep(overrides, cases)
+        ev, t = np.array(stats.evaluations), np.array(stats.times) * 1e3
+        reasons = sorted({s for s in stats.statuses if not s.startswith('converged')})
+        failed = f'{stats.failed}' + (f' ({", ".join(reasons)})' if reasons else '')
+        lines.append(f'| {name} | {"prescribed" if prescribed else "free"} | {n} | '
+                     f'{failed} | {np.median(ev):.0f} / {np.percentile(ev, 99):.0f} / '
+                     f'{ev.max():.0f} | {np.median(t):.1f} / {t.max():.0f} | '
+                     f'{max(stats.imbalance, default=0.0):.1e} |')
+        print(lines[-1], file=out, flush=True)
     return lines
 
 

@@ -149,6 +149,14 @@ class BearingModel:
             return (f'a single tapered row carries axial load towards +z only: Fz = '
                     f'{case.loads[2]:g} N would lift it off; load it with Fz > 0 or '
                     'prescribe z')
+        # Each roller hands its load to the cup along the cup's contact angle, so however
+        # the load is shared Fz >= Fr tan(alpha_o) (exact without friction).
+        radial = math.hypot(*case.loads[:2])
+        least = radial * math.tan(self.geometry.alpha_o)
+        if free[2] and free[0] and free[1] and case.loads[2] < least:
+            return (f'a single tapered row under a radial load of {radial:g} N needs Fz >= '
+                    f'Fr tan(alpha_o) = {least:g} N (its rollers push along the cup angle), '
+                    f'not {case.loads[2]:g} N: no equilibrium; prescribe z for a reaction')
         return None
 
     def implied(self, case: LoadCase) -> LoadCase:
