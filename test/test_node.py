@@ -28,7 +28,7 @@ import subprocess
 import sys
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 import numpy as np
 import pytest
@@ -585,3 +585,22 @@ def test_the_life_status_and_summary_are_published(ros):
     assert [(d.label, d.size) for d in msg.layout.dim] == [('quantity', len(LIFE_SUMMARY))]
     row = values([d for d in ours(probe, node) if len(d.status) == 3][-1].status[0])
     assert {'S0', 'L10r (Mrev)', 'Damage rate (1/h)'} <= set(row)
+
+
+def test_a_one_row_preset_publishes_one_row_and_one_status_per_row(ros):
+    from visualization_msgs.msg import MarkerArray
+    executor, node, probe = ros(tilt_source='wrench', bearing_config='crb_n305_example',
+                                marker_rate=100.0)
+    got = []
+    probe.node.create_subscription(MarkerArray, f'/{probe.ns}/load_zone', got.append, RELIABLE)
+    spin_until(executor, lambda: node.pub_markers.get_subscription_count() > 0, 5.0)
+    probe.send_wrench(T0_NS, fx=5e3, fy=1e3, fz=0.0)
+    probe.send_wrench(T0_NS + 50_000_000, fx=5e3, fy=0.0, fz=10.0)    # an axial load: refused
+    assert spin_until(executor, lambda: got and probe.outer and len(ours(probe, node)) >= 2)
+    layout = probe.outer[0].layout.dim
+    assert [(d.label, d.size) for d in layout] == [('row', 1), ('roller', 6)]
+    assert len(got[0].markers) == 6 and all(m.pose.position.z == 0.0 for m in got[0].markers)
+    first, second = ours(probe, node)[:2]
+    assert [s.name.rsplit(': ', 1)[-1] for s in first.status] == ['row 1', 'solver']
+    assert second.status[-1].level == DiagnosticStatus.ERROR
+    assert 'no axial load' in second.status[-1].message
