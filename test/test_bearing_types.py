@@ -353,3 +353,19 @@ def test_a_crown_table_is_interpolated_to_the_slices_from_yaml_or_csv(tmp_path):
 def test_a_bad_crown_table_is_refused(table, words):
     with pytest.raises(ConfigError, match=words):
         _crb(crown_profile='table', crown_table=table)
+
+
+def test_a_pairs_axial_end_play_is_the_float_between_its_bearings():
+    # Centred, the shaft floats e_a/2 either way before a bearing's rollers touch; beyond,
+    # each bearing deflects as it would without play.
+    held = {'tilt_x': 0.0, 'tilt_y': 0.0, 'x': 0.0, 'y': 0.0}
+    tight = BearingModel(load_config('trb_pair_example'))
+    play = BearingModel(load_config('trb_pair_example', {'axial_end_play_m': 200e-6}))
+    for fz in (1e3, -1e3):
+        deflection = tight.solve(LoadCase.from_components(fz=fz, **held)).displacement[2]
+        moved = play.solve(LoadCase.from_components(fz=fz, **held)).displacement[2]
+        assert moved == pytest.approx(deflection + math.copysign(100e-6, fz), rel=1e-6)
+    with pytest.raises(ConfigError, match='not both'):
+        load_config('trb_pair_example', {'axial_end_play_m': 1e-4, 'raceway_clearance_m': 1e-5})
+    with pytest.raises(ConfigError, match='axial_end_play_m does not belong'):
+        BearingConfig().with_overrides({'axial_end_play_m': 1e-4})

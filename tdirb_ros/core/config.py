@@ -72,7 +72,8 @@ RIB_KEYS = ('flange_contact_height_m', 'roller_end_radius_m', 'flange_contact_co
             'flange_gap_m')
 TYPE_KEYS = {'row_offset_m': ('tdirb',), 'arrangement': ('tdirb', 'trb_pair'),
              'pair_spacing_m': ('trb_pair',), 'raceway_clearance_m': TAPERED,
-             'diametral_clearance_m': ('crb',), **{key: TAPERED for key in RIB_KEYS}}
+             'diametral_clearance_m': ('crb',), 'axial_end_play_m': ('trb_pair',),
+             **{key: TAPERED for key in RIB_KEYS}}
 # What a type starts from beyond the field defaults (the paper's mu = 0.2 is a calibration of
 # its TDIRB, not a bearing property; ISO/TS 16281 stiffness for every other bearing; a
 # cylinder: no angles, the ISO/TS 16281 crown factor of cylindrical rollers).
@@ -197,6 +198,10 @@ class BearingConfig:
                                       'zero clearance (paper: zero axial preload); '
                                       'negative = interference (preload)')
     flange_gap_m: float = _num(0.0, 'm', -1e-3, 1e-3, 'zero rib gap')
+    axial_end_play_m: Optional[float] = _num(
+        None, 'm', -2e-3, 2e-3, 'trb_pair only: axial end play e_a of the shaft between the two '
+        'bearings, converted exactly through the kinematics to the per-contact play (in place '
+        'of raceway_clearance_m); null = none; negative = preload', optional=True)
     diametral_clearance_m: Optional[float] = _num(
         None, 'm', -2e-3, 2e-3, 'crb only: diametral operating clearance s_d, a play of s_d/4 '
         'at each contact (ISO/TS 16281 eq. 38); null = none; negative = preload',
@@ -232,6 +237,8 @@ class BearingConfig:
             for key, value in _table1_diameters(self).items():
                 object.__setattr__(self, key, value)        # derived: one source
         object.__setattr__(self, 'crown_table', _crown_table(self))
+        if self.axial_end_play_m is not None and self.raceway_clearance_m != 0.0:
+            raise ConfigError('give axial_end_play_m or raceway_clearance_m, not both')
         if (self.bearing_type == 'trb_pair') != (self.pair_spacing_m is not None):
             raise ConfigError('pair_spacing_m is required for bearing_type trb_pair and '
                               'read by no other type')

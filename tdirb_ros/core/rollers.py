@@ -357,6 +357,19 @@ def _rest_pose(g: Geometry):
     return pose_map, offset
 
 
+def end_play_rate(g: Geometry) -> float:
+    """
+    Raceway approach per axial ring motion of a roller in its rest pose (mm/mm).
+
+    A pair's axial end play e_a moves the ring from one bearing's rollers touching to the
+    other's: with per-contact play c that is 2 c / rate, so c = rate e_a / 2.
+    """
+    pose_map, _ = _rest_pose(g)
+    u = g.t_matrix[0, :, 2]                          # roller 0 for a unit ring motion along z
+    a_i, _ = raceway_normals(g)
+    return abs(float(a_i[0] @ (u - pose_map[0] @ u)))
+
+
 def _flange_ratio(g: Geometry):
     """Q_f / Q_o of a balanced roller from rows 1-2 of S-12, (n,)."""
     lhs = np.stack([g.n_i + g.mu * g.f_i[:, :2], g.b_f[:, :2]], axis=2)   # columns Q_i, Q_f

@@ -36,6 +36,7 @@ roller_end_radius_m: null  # [m] range 0..1000; default 0.9 x (apex distance + L
 flange_contact_constant: null  # [N/m^1.5] range 0..1e+30; default (4/3) E* sqrt(R_s), sphere on flat
 raceway_clearance_m: 0.0  # [m] range -0.001..0.001; zero clearance (paper: zero axial preload); negative = interference (preload)
 flange_gap_m: 0.0  # [m] range -0.001..0.001; zero rib gap
+axial_end_play_m: null  # [m] range -0.002..0.002; trb_pair only: axial end play e_a of the shaft between the two bearings, converted exactly through the kinematics to the per-contact play (in place of raceway_clearance_m); null = none; negative = preload
 diametral_clearance_m: null  # [m] range -0.002..0.002; crb only: diametral operating clearance s_d, a play of s_d/4 at each contact (ISO/TS 16281 eq. 38); null = none; negative = preload
 first_roller_azimuth_rad: 0.0  # [rad] range -6.28319..6.28319; roller 0 at the bottom (psi = 0)
 dynamic_rating_n: null  # [N] range 0..1e+10; catalogue C_r of the whole bearing (trb_pair: of each of the two); null = computed by ISO 281 (L10r scales with C_r^4: use the manufacturer's value)
