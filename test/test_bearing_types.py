@@ -32,7 +32,7 @@ from tdirb_ros.messages import WrenchSample
 from tdirb_ros.monitor import MonitorCore
 from tdirb_ros.settings import MonitorSettings
 from tools.bagtools import Sample, START_NS, write_bag
-from tools.robustness import outer_ring_imbalance
+from tools.robustness import crb_cases, CRB_CELLS, outer_ring_imbalance, sweep
 
 # The paper's row 1 as one row: the same stiffness law and friction as the TDIRB.
 PAPER_ROW = {'bearing_type': 'trb', 'stiffness_law': 'palmgren', 'friction_coefficient': 0.2}
@@ -262,20 +262,11 @@ def test_a_crb_refuses_an_axial_load_and_says_when_a_free_dof_has_no_stiffness()
     assert free.status is SolveStatus.NO_STIFFNESS and not free.converged
 
 
-def test_crb_seeded_sweep_converges_balanced_and_bounded():
-    rng = np.random.default_rng(20261215)
-    for clearance in (0.0, 10e-6, 50e-6):
-        model = _crb(diametral_clearance_m=clearance, crown_profile='iso_log')
-        for _ in range(20):
-            angle = rng.uniform(0.0, 2.0 * math.pi)
-            force, moment = rng.uniform(3e3, 20e3), rng.uniform(0.0, 10.0)
-            turn = rng.uniform(0.0, 2.0 * math.pi)
-            r = model.solve(LoadCase.from_components(
-                fx=force * math.cos(angle), fy=force * math.sin(angle),
-                mx=moment * math.cos(turn), my=moment * math.sin(turn)))
-            assert r.converged, (clearance, r.status)
-            assert outer_ring_imbalance(model, r) <= 1e-5
-            assert r.evaluations <= 300
+@pytest.mark.parametrize('name, overrides', CRB_CELLS, ids=[n for n, _ in CRB_CELLS])
+def test_crb_seeded_sweep_converges_balanced_and_bounded(name, overrides):
+    stats = sweep(overrides, crb_cases(20), preset='crb_n305_example')
+    assert stats.failed == 0, stats.statuses
+    assert max(stats.imbalance) <= 1e-5 and max(stats.evaluations) <= 300
 
 
 def test_life_of_a_crb_holds_the_rating_identities_at_one_row():

@@ -30,11 +30,11 @@ import io
 import math
 import sys
 import time
-from typing import Dict, List, Tuple
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from tdirb_ros.core import BearingConfig, BearingModel, LoadCase, SolverOptions
+from tdirb_ros.core import BearingModel, load_config, LoadCase, SolverOptions
 
 SEED = 20261215
 # Wall-clock bound of one solve in the sweeps: a solve that needs more is a failure to report.
@@ -61,6 +61,26 @@ CELLS: Tuple[Tuple[str, Dict], ...] = (
 ONE_ROW_CELLS: Tuple[Tuple[str, Dict], ...] = (
     ('trb (one row), |Fz|', {'bearing_type': 'trb'}),
 )
+
+
+# The N305-like CRB preset with its crown and up to 50 um of diametral play, under its own
+# scale of loads (crb_cases).
+CRB_CELLS: Tuple[Tuple[str, Dict], ...] = tuple(
+    (f'crb_n305_example, iso_log, s_d {round(s_d * 1e6)} um',
+     {'crown_profile': 'iso_log', 'diametral_clearance_m': s_d}) for s_d in (0.0, 10e-6, 50e-6))
+
+
+def crb_cases(n: int, seed: int = SEED) -> List[LoadCase]:
+    """Return ``n`` seeded CRB cases: |F| U(3, 20) kN and |M| U(0, 10) N m, random directions."""
+    rng = np.random.default_rng(seed)
+    cases = []
+    for _ in range(n):
+        angle, force = rng.uniform(0.0, 2.0 * math.pi), rng.uniform(3e3, 20e3)
+        turn, moment = rng.uniform(0.0, 2.0 * math.pi), rng.uniform(0.0, 10.0)
+        cases.append(LoadCase.from_components(
+            fx=force * math.cos(angle), fy=force * math.sin(angle),
+            mx=moment * math.cos(turn), my=moment * math.sin(turn)))
+    return cases
 
 
 def pressed(cases: List[LoadCase], alpha_o_deg: float = 12.5) -> List[LoadCase]:
@@ -123,9 +143,10 @@ def outer_ring_imbalance(model: BearingModel, result) -> float:
     return float(np.max(np.abs((result.outer_ring_reaction - result.load) * scale))) / f_ref
 
 
-def sweep(overrides: Dict, cases: List[LoadCase], max_time_s: float = MAX_TIME_S) -> CellStats:
-    """Solve every case cold on a model with ``overrides``; return what was measured."""
-    model = BearingModel(BearingConfig().with_overrides(overrides))
+def sweep(overrides: Dict, cases: List[LoadCase], max_time_s: float = MAX_TIME_S,
+          preset: Optional[str] = None) -> CellStats:
+    """Solve every case cold on a model with ``overrides`` (of ``preset``); return the stats."""
+    model = BearingModel(load_config(preset, overrides))
     stats = CellStats()
     options = SolverOptions(max_time_s=max_time_s)
     for case in cases:
@@ -143,12 +164,14 @@ def table(n: int, out=sys.stderr) -> List[str]:
     lines = ['| setting | tilt | cases | not converged | median / p99 / max evaluations | '
              'median / max time ms | worst outer-ring imbalance / F_ref |',
              '|---|---|---|---|---|---|---|']
-    runs = [(name, overrides, prescribed, random_cases(n, prescribed))
+    runs = [(name, overrides, prescribed, random_cases(n, prescribed), None)
             for name, overrides in CELLS for prescribed in (False, True)]
-    runs += [(name, overrides, True, pressed(random_cases(n, True)))
+    runs += [(name, overrides, True, pressed(random_cases(n, True)), None)
              for name, overrides in ONE_ROW_CELLS]
-    for name, overrides, prescribed, cases in runs:
-        stats = sweep(overrides, cases)
+    runs += [(name, overrides, False, crb_cases(n), 'crb_n305_example')
+             for name, overrides in CRB_CELLS]
+    for name, overrides, prescribed, cases, preset in runs:
+        stats = sweep(overrides, cases, preset=preset)
         ev, t = np.array(stats.evaluations), np.array(stats.times) * 1e3
         reasons = sorted({s for s in stats.statuses if not s.startswith('converged')})
         failed = f'{stats.failed}' + (f' ({", ".join(reasons)})' if reasons else '')
