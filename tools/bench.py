@@ -148,7 +148,9 @@ def _robustness_section(cases_per_cell=200):
             f'{MAX_TIME_S:g} s bound per solve)', '',
             'Loads: Fx U(100, 1500) kN, Fy U(+-300) kN, Fz U(+-800) kN; free tilt with |M| <= '
             '400 kN m or prescribed |tilt| <= 4 mrad, in a random direction '
-            '(`python -m tools.robustness -n N`). Evaluations in whole-bearing equivalents; the '
+            '(`python -m tools.robustness -n N`); the one-row TRB with its tilts prescribed and '
+            'Fz >= 1.1 Fr tan(alpha_o), the CRB preset under |F| U(3, 20) kN and |M| <= 10 N m '
+            'with every DOF but z free. Evaluations in whole-bearing equivalents; the '
             'imbalance is the outer-ring check (tolerance 1e-5).', ''] \
         + table(cases_per_cell) + ['', steal.line(), '']
 
