@@ -360,3 +360,33 @@ def test_a_pairs_axial_end_play_is_the_float_between_its_bearings():
         load_config('trb_pair_example', {'axial_end_play_m': 1e-4, 'raceway_clearance_m': 1e-5})
     with pytest.raises(ConfigError, match='axial_end_play_m does not belong'):
         BearingConfig().with_overrides({'axial_end_play_m': 1e-4})
+
+
+def test_a_double_row_crb_carries_a_moment_its_rows_share():
+    one = _crb(diametral_clearance_m=0.0, crown_profile='iso_log')
+    two = _crb(diametral_clearance_m=0.0, crown_profile='iso_log', rows=2, row_offset_m=0.01)
+    assert two.geometry.n_rows == 2 and LifeModel(two).rows == 2
+    # A radial load alone: each row takes half, as one row takes half the load.
+    a = two.solve(LoadCase.from_components(fx=10e3, fy=2e3))
+    b = one.solve(LoadCase.from_components(fx=5e3, fy=1e3))
+    assert a.converged and b.converged
+    np.testing.assert_allclose(a.outer, np.vstack([b.outer, b.outer]), rtol=1e-6,
+                               atol=1e-6 * b.outer.max())
+    # A moment loads the rows unequally, mirrored by its sign.
+    plus = two.solve(LoadCase.from_components(fx=10e3, my=30.0))
+    minus = two.solve(LoadCase.from_components(fx=10e3, my=-30.0))
+    assert plus.rows[0].max_load > plus.rows[1].max_load
+    assert minus.rows[0].max_load == pytest.approx(plus.rows[1].max_load, rel=1e-6)
+    with pytest.raises(ConfigError, match='overlap'):
+        _crb(rows=2, row_offset_m=0.005)
+    with pytest.raises(ConfigError, match='has 1'):
+        BearingConfig().with_overrides({'bearing_type': 'trb', 'rows': 2})
+
+
+def test_a_single_trb_takes_the_end_play_of_its_pair():
+    # Each bearing of a pair with end play e_a has the per-contact play of that pair.
+    pair = BearingModel(BearingConfig().with_overrides({
+        'bearing_type': 'trb_pair', 'pair_spacing_m': 0.8, 'axial_end_play_m': 200e-6}))
+    single = BearingModel(BearingConfig().with_overrides({'bearing_type': 'trb',
+                                                          'axial_end_play_m': 200e-6}))
+    assert single.geometry.clearance == pytest.approx(pair.geometry.clearance, rel=1e-12)

@@ -105,14 +105,17 @@ def _profile(model, cases):
     return lines
 
 
+# Peak RSS from VmHWM, the child's own address space: ru_maxrss keeps the parent's peak at the
+# fork across exec (Linux), so it showed the bench's own memory after writing the long bags.
 REPLAY_CHILD = """
-import json, resource, sys, time
+import json, re, sys, time
+from pathlib import Path
 from tdirb_ros.bag_replay import replay
 from tdirb_ros.core import BearingModel
 s = replay(sys.argv[1], sys.argv[2], BearingModel())
+hwm = re.search(r'VmHWM:\\s+(\\d+) kB', Path('/proc/self/status').read_text())
 print(json.dumps({'read': s.read, 'solved': s.solved, 'failed': s.failed,
-                  'elapsed': s.elapsed,
-                  'maxrss_mb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+                  'elapsed': s.elapsed, 'maxrss_mb': int(hwm.group(1)) / 1024}))
 """
 
 

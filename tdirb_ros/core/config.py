@@ -66,13 +66,15 @@ ARRANGEMENTS = ('X', 'O')
 # of single tapered bearings at a spacing on one shaft (docs/model.md, Bearing types).
 BEARING_TYPES = ('tdirb', 'trb', 'trb_pair', 'crb')
 TAPERED = ('tdirb', 'trb', 'trb_pair')
-ROWS = {'tdirb': 2, 'trb': 1, 'trb_pair': 2, 'crb': 1}
+# The rows each type may have, the first its default (a double-row CRB: rows at
+# +-row_offset_m).
+ROWS = {'tdirb': (2,), 'trb': (1,), 'trb_pair': (2,), 'crb': (1, 2)}
 # Keys that only some bearing types read: any other type refuses them when they are given.
 RIB_KEYS = ('flange_contact_height_m', 'roller_end_radius_m', 'flange_contact_constant',
             'flange_gap_m')
-TYPE_KEYS = {'row_offset_m': ('tdirb',), 'arrangement': ('tdirb', 'trb_pair'),
+TYPE_KEYS = {'row_offset_m': ('tdirb', 'crb'), 'arrangement': ('tdirb', 'trb_pair'),
              'pair_spacing_m': ('trb_pair',), 'raceway_clearance_m': TAPERED,
-             'diametral_clearance_m': ('crb',), 'axial_end_play_m': ('trb_pair',),
+             'diametral_clearance_m': ('crb',), 'axial_end_play_m': ('trb', 'trb_pair'),
              **{key: TAPERED for key in RIB_KEYS}}
 # What a type starts from beyond the field defaults (the paper's mu = 0.2 is a calibration of
 # its TDIRB, not a bearing property; ISO/TS 16281 stiffness for every other bearing; a
@@ -81,6 +83,8 @@ _OTHER = {'stiffness_law': 'iso', 'friction_coefficient': 0.0}
 TYPE_DEFAULTS = {'tdirb': {}, 'trb': _OTHER, 'trb_pair': _OTHER,
                  'crb': {**_OTHER, 'inner_raceway_angle_deg': 0.0, 'outer_raceway_angle_deg': 0.0,
                          'roller_half_angle_deg': 0.0, 'crown_factor': 0.00035}}
+for _kind, _rows in ROWS.items():
+    TYPE_DEFAULTS[_kind] = {**TYPE_DEFAULTS[_kind], 'rows': _rows[0]}
 # The catalogue-style front end: D_we and D_pw instead of the four Table-1 diameters.
 CATALOGUE_KEYS = ('roller_diameter_m', 'pitch_diameter_m')
 TABLE1_DIAMETERS = ('roller_large_diameter_m', 'roller_small_diameter_m',
@@ -125,6 +129,8 @@ class BearingConfig:
                                 "the paper's bearing; trb = one tapered row at z = 0 carrying "
                                 '+Fz, trb_pair = two single tapered bearings at pair_spacing_m, '
                                 'crb = one row of cylindrical rollers without rib')
+    rows: int = _num(2, '-', 1, 2, 'rows of rollers: tdirb and trb_pair 2, trb 1, crb 1 or 2 '
+                     '(a double-row CRB, its rows at +-row_offset_m)', integer=True)
     # --- geometry (paper Table 1) ---
     arrangement: str = _choice('X', ARRANGEMENTS, "model.md Frames: TDI rows face-to-face ('X')")
     rollers_per_row: int = _num(40, '-', 3, 500, 'paper Table 1', integer=True)
@@ -239,15 +245,13 @@ class BearingConfig:
         object.__setattr__(self, 'crown_table', _crown_table(self))
         if self.axial_end_play_m is not None and self.raceway_clearance_m != 0.0:
             raise ConfigError('give axial_end_play_m or raceway_clearance_m, not both')
+        if self.rows not in ROWS[self.bearing_type]:
+            raise ConfigError(f'rows = {self.rows}: bearing_type {self.bearing_type} has '
+                              f'{" or ".join(map(str, ROWS[self.bearing_type]))}')
         if (self.bearing_type == 'trb_pair') != (self.pair_spacing_m is not None):
             raise ConfigError('pair_spacing_m is required for bearing_type trb_pair and '
                               'read by no other type')
         _check_geometry(self)
-
-    @property
-    def rows(self) -> int:
-        """Return the number of roller rows of this bearing type."""
-        return ROWS[self.bearing_type]
 
     @property
     def row_positions_m(self):
@@ -449,6 +453,11 @@ def _check_cylindrical(c: BearingConfig) -> None:
     if c.pitch_diameter_m is None:
         raise ConfigError('a cylindrical roller bearing (crb) is given catalogue-style: '
                           'roller_diameter_m and pitch_diameter_m')
+    if c.rows == 2 and c.row_offset_m < 0.5 * c.effective_roller_length_m:
+        raise ConfigError(f'row_offset_m = {c.row_offset_m:g}: the two rows of a double-row CRB '
+                          f'overlap (their rollers are {c.effective_roller_length_m:g} m long)')
+    if c.rows == 1 and c.row_offset_m != BearingConfig.row_offset_m:
+        raise ConfigError('row_offset_m is read by a double-row CRB only (rows: 2)')
     if c.pitch_diameter_m <= c.roller_diameter_m:
         raise ConfigError(f'pitch_diameter_m = {c.pitch_diameter_m:g} must exceed '
                           f'roller_diameter_m = {c.roller_diameter_m:g}')

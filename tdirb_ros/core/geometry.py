@@ -166,7 +166,7 @@ def build_geometry(cfg: BearingConfig) -> Geometry:
     signs = (1.0, -1.0) if cfg.arrangement == 'X' else (-1.0, 1.0)   # model.md Frames
     signs = signs[:cfg.rows]                 # a single row is the paper's row 1 (carries +Fz)
     if cylinder:
-        signs = (-1.0,)                          # s_k then grows towards +z
+        signs = (-1.0,) * cfg.rows               # s_k then grows towards +z
     z_rows = tuple(z_m * M_TO_MM for z_m in cfg.row_positions_m)
     psi_row = cfg.first_roller_azimuth_rad + 2.0 * math.pi * np.arange(z) / z
     psi = np.tile(psi_row, cfg.rows)

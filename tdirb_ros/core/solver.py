@@ -261,10 +261,11 @@ class BearingModel:
                                            log)
         if not out.status.converged:
             out = log.best(out.status) or out
-        elif self.geometry.n_rows == 1 \
+        elif (self.geometry.n_rows == 1 or self.config.bearing_type == 'crb') \
                 and stiffless_dof(self.rollers, out.evaluation, free) is not None:
-            # One row can leave a free DOF without any stiffness (one roller loaded): that
-            # state is no answer, however small its residual.
+            # One row, or cylinders (radial contacts only), can leave a free DOF without any
+            # stiffness (one roller loaded): that state is no answer, however small its
+            # residual.
             out = out._replace(status=SolveStatus.NO_STIFFNESS)
         spent = log.spent
         cache = WarmCache(self.geometry, out.evaluation, loads, free, out.delta.copy(), q_m)

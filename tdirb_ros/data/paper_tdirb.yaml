@@ -6,6 +6,7 @@
 
 name: 'Timken LM287649D (seed paper, Table 1)'  # label only
 bearing_type: 'tdirb'  # one of tdirb|trb|trb_pair|crb; the paper's bearing; trb = one tapered row at z = 0 carrying +Fz, trb_pair = two single tapered bearings at pair_spacing_m, crb = one row of cylindrical rollers without rib
+rows: 2  # [-] range 1..2; rows of rollers: tdirb and trb_pair 2, trb 1, crb 1 or 2 (a double-row CRB, its rows at +-row_offset_m)
 arrangement: 'X'  # one of X|O; model.md Frames: TDI rows face-to-face ('X')
 rollers_per_row: 40  # [-] range 3..500; paper Table 1
 inner_raceway_angle_deg: 10.8  # [deg] range 0..45; paper Table 1 (crb: 0)
