@@ -59,7 +59,7 @@ CELLS: Tuple[Tuple[str, Dict], ...] = (
 )
 # One tapered row takes prescribed tilts only, and an axial load that presses it (|Fz|).
 ONE_ROW_CELLS: Tuple[Tuple[str, Dict], ...] = (
-    ('trb (one row), |Fz|', {'bearing_type': 'trb'}),
+    ('trb (one row, pressed)', {'bearing_type': 'trb'}),
 )
 
 
