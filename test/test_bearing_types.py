@@ -390,3 +390,18 @@ def test_a_single_trb_takes_the_end_play_of_its_pair():
     single = BearingModel(BearingConfig().with_overrides({'bearing_type': 'trb',
                                                           'axial_end_play_m': 200e-6}))
     assert single.geometry.clearance == pytest.approx(pair.geometry.clearance, rel=1e-12)
+
+
+def test_plot_and_duty_take_a_one_row_preset(tmp_path, capsys):
+    out = tmp_path / 'plots'
+    assert main(['plot', '--config', 'crb_n305_example', '--fx', '5e3', '--fy', '1e3',
+                 '-o', str(out)]) == 0
+    assert {p.name for p in out.iterdir()} >= {'load_vs_azimuth.png', 'load_zone_polar.png'}
+    duty = tmp_path / 'duty.csv'
+    duty.write_text('fx,fy,time_share\n5e3,1e3,0.7\n12e3,0,0.3\n')
+    assert main(['duty', str(duty), '--config', 'crb_n305_example', '--speed-rpm', '1500',
+                 '-o', str(tmp_path / 'duty_out.csv')]) == 0
+    with open(tmp_path / 'duty_out.csv', newline='') as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 2
+    assert all(r['converged'] == 'True' and float(r['L10r_Mrev']) > 0.0 for r in rows)
