@@ -215,8 +215,9 @@ class BearingModel:
             else (delta, w)
         nearest = None
         if self.geometry.clearance > 0.0 and not settled():
-            # 2. A bearing with play: solved without it, then the play opened in steps; under a
-            # light load first at a heavier one, which is then lowered.
+            # 2. A bearing with play: under a light load first at a heavier one, then lowered;
+            # with its tilts held from the play-closing cold start, briefly; else solved
+            # without play, then the play opened.
             measure = max(float(np.linalg.norm(loads[:3])),
                           float(np.linalg.norm(loads[3:])) / self.geometry.r_c)
             if 0.0 < measure < PLAY_LIGHT_LOAD:
@@ -224,6 +225,11 @@ class BearingModel:
                                              PLAY_LIGHT_LOAD / measure)
                 if lowered is not None:
                     out = log.add(lowered)
+            if not settled() and not free[3:].any():
+                # Tilts held: the cold start that takes up the play lands most cases in a few
+                # iterations (free tilts let the ring rock in its play: those do not).
+                brief = dataclasses.replace(opts, max_iterations=DIRECT_PLAY_ITERATIONS)
+                out = log.add(self._cold_handoff(loads, free, *cold, brief, t0)[0])
             if not settled():
                 opened, nearest = self._open_play(loads, free, prescribed, delta, opts, t0, log)
                 if opened is not None:
