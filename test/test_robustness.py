@@ -26,7 +26,7 @@ from tools.robustness import CELLS, ONE_ROW_CELLS, outer_ring_imbalance, pressed
 
 CASES_PER_CELL = 12
 # The worst cold solve of a sweep, in whole-bearing evaluations (machine-free), for every cell,
-# play included (the bench's 200-case cells: at most 244).
+# play included (the bench's 200-case cells: at most 251).
 MAX_EVALUATIONS = 300
 
 
