@@ -253,6 +253,11 @@ def summarize(outdir: Path) -> List[dict]:
     for path in sorted(Path(outdir).glob('*_life.json')):
         try:
             data = json.loads(path.read_text(encoding='utf-8'))
+            if isinstance(data, dict) and 'cumulative' in data and 'replay' not in data:
+                raise ReplayError(f'{path}: a life summary without the replay record (written '
+                                  'by an older tdirb_ros or by the node): re-run tdirb replay '
+                                  'for that bag with --overwrite, or move the file out of '
+                                  f'{outdir}')
             run, cumulative = data['replay'], data['cumulative']
         except (OSError, ValueError, KeyError, TypeError) as err:
             raise ReplayError(f'{path}: not a life summary of tdirb replay ({err})') from err

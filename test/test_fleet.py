@@ -205,3 +205,17 @@ def test_one_progress_bar_for_the_whole_run_on_a_terminal(tmp_path, turbines):
     err = b''.join(chunks).decode()
     assert err.count('] 0/3 bags') == 1 and err.count('] 3/3 bags') == 1
     assert all(f'done {bag.resolve()}:' in err for bag in turbines)
+
+
+def test_a_life_summary_without_the_replay_record_is_named_with_the_fix(tmp_path, turbines,
+                                                                        capsys):
+    out = tmp_path / 'out'
+    assert main(['replay', *map(str, turbines), '-o', str(out), '--workers', '1']) == 0
+    old = out / 'c_life.json'
+    data = json.loads(old.read_text())
+    del data['replay']                              # as an older tdirb_ros wrote it
+    old.write_text(json.dumps(data))
+    capsys.readouterr()
+    assert main(['summary', str(out)]) == 2
+    err = capsys.readouterr().err
+    assert str(old) in err and 'without the replay record' in err and '--overwrite' in err
