@@ -238,6 +238,10 @@ def _add_load_options(p: argparse.ArgumentParser) -> None:
         p.add_argument(f'--{name}', type=_finite_float, default=0.0,
                        metavar='N' if unit == 'N' else 'NM',
                        help=f'{name.upper()} on the inner ring [{unit}] (default 0)')
+    for axis in 'xyz':
+        p.add_argument(f'--{axis}', type=_finite_float, metavar='M',
+                       help=f'prescribed displacement along {axis} [m] (F{axis} becomes a '
+                            'reaction)')
     p.add_argument('--tilt-x', type=_finite_float, metavar='RAD',
                    help='prescribed tilt about x [rad] (Mx becomes a reaction)')
     p.add_argument('--tilt-y', type=_finite_float, metavar='RAD',

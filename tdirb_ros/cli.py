@@ -110,8 +110,8 @@ def _model(args) -> BearingModel:
 
 # --------------------------------------------------------------------------- solve
 def _solve_args(model: BearingModel, args) -> SolveResult:
-    case = LoadCase.from_components(args.fx, args.fy, args.fz, args.mx, args.my,
-                                    tilt_x=args.tilt_x, tilt_y=args.tilt_y)
+    case = LoadCase.from_components(args.fx, args.fy, args.fz, args.mx, args.my, x=args.x,
+                                    y=args.y, z=args.z, tilt_x=args.tilt_x, tilt_y=args.tilt_y)
     return model.solve(case, options=_solver_options(args))
 
 
@@ -290,8 +290,9 @@ def _run_plot(model: BearingModel, args) -> int:
 
 
 def _case_title(args) -> str:
-    given = (('tilt_x', args.tilt_x), ('tilt_y', args.tilt_y))
-    tilts = ', '.join(f'{n} {v * 1e3:g} mrad' for n, v in given if v is not None)
+    given = (('x', args.x, 'mm'), ('y', args.y, 'mm'), ('z', args.z, 'mm'),
+             ('tilt_x', args.tilt_x, 'mrad'), ('tilt_y', args.tilt_y, 'mrad'))
+    tilts = ', '.join(f'{n} {v * 1e3:g} {unit}' for n, v, unit in given if v is not None)
     return (f'Fx {args.fx / 1e3:g} kN, Fy {args.fy / 1e3:g} kN, Fz {args.fz / 1e3:g} kN'
             + (f', {tilts} prescribed' if tilts else ''))
 

@@ -39,7 +39,9 @@ class TableError(ValueError):
     """A load-case table that cannot be read or rated: one line, naming file and line."""
 
 
-CASE_COLUMNS = ('fx', 'fy', 'fz', 'mx', 'my', 'tilt_x', 'tilt_y')
+CASE_COLUMNS = ('fx', 'fy', 'fz', 'mx', 'my', 'x', 'y', 'z', 'tilt_x', 'tilt_y')
+# The displacement columns [m, rad]: a value prescribes that DOF, an empty cell leaves it free.
+PRESCRIBED_COLUMNS = ('x', 'y', 'z', 'tilt_x', 'tilt_y')
 OPTIONAL_COLUMNS = ('stamp',)
 # The batch summary, SI with the unit in each name (angles in rad, as in the JSON).
 DISPLACEMENT_COLUMNS = ('x_m', 'y_m', 'z_m', 'tilt_x_rad', 'tilt_y_rad')
@@ -111,8 +113,8 @@ def _parse_row(row) -> LoadCase:
     for name in CASE_COLUMNS:
         text = (row.get(name) or '').strip()
         if text == '':
-            if name.startswith('tilt') or name not in row:
-                values[name] = None if name.startswith('tilt') else 0.0
+            if name in PRESCRIBED_COLUMNS or name not in row:
+                values[name] = None if name in PRESCRIBED_COLUMNS else 0.0
                 continue
             raise ValueError(f'empty {name} cell (write 0 for no load)')
         try:

@@ -168,3 +168,21 @@ def test_every_solve_is_time_bounded_by_default_and_says_so(capsys):
     assert out['status'] == 'time_limit' and out['converged'] is False
     assert out['evaluations'] >= 1
     assert main(['solve', '--max-solve-time', '0']) == 2
+
+
+def test_prescribed_translations_from_the_command_line_and_the_batch_csv(tmp_path, capsys):
+    # The published CRB case: one roller loaded, y and tilt_x held (else no stiffness).
+    assert main(['solve', '--config', 'crb_n305_example', '--fx', '1e3', '--y', '0',
+                 '--tilt-x', '0', '--json']) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out['prescribed'] == {'x': False, 'y': True, 'z': True, 'tilt_x': True,
+                                 'tilt_y': False}
+    # The one loaded roller carries Fx, to the ring tolerance of the solve (1e-6 scaled).
+    assert out['rows'][0]['outer'][0] == pytest.approx(1e3, rel=1e-6)
+    cases = tmp_path / 'cases.csv'
+    cases.write_text('fx,fy,fz,x,z,tilt_x,tilt_y\n1090e3,0,0,,1.5e-4,0,0\n0,0,550e3,5e-5,,0,0\n')
+    assert main(['batch', str(cases), '-o', str(tmp_path / 'out.csv')]) == 0
+    with open(tmp_path / 'out.csv', newline='') as handle:
+        rows = list(csv.DictReader(handle))
+    assert float(rows[0]['z_m']) == 1.5e-4 and float(rows[1]['x_m']) == 5e-5
+    assert float(rows[0]['fz_n']) > 0.0          # the reaction that holds z
