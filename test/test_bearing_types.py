@@ -79,20 +79,20 @@ def test_the_catalogue_front_end_gives_the_same_bearing_circle():
 
 
 @pytest.mark.parametrize('overrides, words', [
-    ({'bearing_type': 'trb', 'row_offset_m': 0.2}, 'row_offset_m does not belong'),
-    ({'bearing_type': 'trb', 'arrangement': 'O'}, 'arrangement does not belong'),
-    ({'pair_spacing_m': 1.0}, 'pair_spacing_m does not belong'),
+    ({'bearing_type': 'trb', 'row_offset_m': 0.2}, 'row_offset_m = 0.2 does not belong'),
+    ({'bearing_type': 'trb', 'arrangement': 'O'}, "arrangement = 'O' does not belong"),
+    ({'pair_spacing_m': 1.0}, 'pair_spacing_m = 1.0 does not belong'),
     ({'bearing_type': 'trb_pair'}, 'pair_spacing_m is required'),
     ({'roller_diameter_m': 0.08}, 'needs both roller_diameter_m and pitch_diameter_m'),
     ({'roller_diameter_m': 0.08, 'pitch_diameter_m': 1.1, 'roller_large_diameter_m': 0.09},
      'roller_large_diameter_m is derived'),
     ({'bearing_type': 'crb'}, 'given catalogue-style'),
     ({'bearing_type': 'crb', 'roller_diameter_m': 0.009, 'pitch_diameter_m': 0.0435,
-      'flange_gap_m': 1e-5}, 'flange_gap_m does not belong'),
+      'flange_gap_m': 1e-5}, 'flange_gap_m = 1e-05 does not belong'),
     ({'bearing_type': 'crb', 'roller_diameter_m': 0.009, 'pitch_diameter_m': 0.0435,
       'inner_raceway_angle_deg': 5.0}, 'has no raceway or roller angles'),
     ({'inner_raceway_angle_deg': 0.0}, 'needs an angle above 0'),
-    ({'diametral_clearance_m': 1e-5}, 'diametral_clearance_m does not belong'),
+    ({'diametral_clearance_m': 1e-5}, 'diametral_clearance_m = 1e-05 does not belong'),
     ({'bearing_type': 'nrb'}, 'is not one of tdirb, trb, trb_pair, crb'),
 ])
 def test_keys_that_do_not_belong_to_the_type_are_refused(overrides, words):
@@ -358,7 +358,7 @@ def test_a_pairs_axial_end_play_is_the_float_between_its_bearings():
         assert moved == pytest.approx(deflection + math.copysign(100e-6, fz), rel=1e-6)
     with pytest.raises(ConfigError, match='not both'):
         load_config('trb_pair_example', {'axial_end_play_m': 1e-4, 'raceway_clearance_m': 1e-5})
-    with pytest.raises(ConfigError, match='axial_end_play_m does not belong'):
+    with pytest.raises(ConfigError, match='axial_end_play_m = 0.0001 does not belong'):
         BearingConfig().with_overrides({'axial_end_play_m': 1e-4})
 
 

@@ -292,8 +292,8 @@ class BearingConfig:
         for key, types in TYPE_KEYS.items():
             # (A key at its default is no request: a rendered preset lists every key.)
             if key in given and given[key] != defaults[key] and kind not in types:
-                raise ConfigError(f'{key} does not belong to bearing_type {kind} (it is read '
-                                  f'by {", ".join(types)})')
+                raise ConfigError(f'{key} = {given[key]!r} does not belong to bearing_type '
+                                  f'{kind} (it is read by {", ".join(types)})')
         values.update(given)
         clash = [k for k in TABLE1_DIAMETERS if k in given]
         if clash and values['pitch_diameter_m'] is not None:
