@@ -222,18 +222,29 @@ def replay_on_cluster(groups: List[List[BagJob]], model, settings, *, scheduler:
     with client:
         futures = {client.submit(replay_group, jobs, model, settings, overwrite, tables,
                                  options, pure=False): jobs for jobs in groups}
-        for future in distributed.as_completed(futures):
-            try:
-                items = future.result()
-            except Exception as err:                 # the task's own error, or KilledWorker
-                items = [BagReport(job.bag, 'done', f'complete in {job.output}')
-                         if job.complete(tables) else
-                         BagReport(job.bag, 'failed', f'its cluster task failed: {err}')
-                         for job in futures[future]]
-            for item in items:
-                reports.append(item)
-                report(item)
+        try:
+            _gather(distributed, futures, tables, reports, report)
+        except BaseException:
+            # A stop cancels what has not started; a group running on the cluster finishes
+            # there (each output appears complete or not at all) and a re-run skips it.
+            client.cancel(list(futures))
+            raise
     return reports
+
+
+def _gather(distributed, futures, tables, reports, report) -> None:
+    """Collect the cluster's group reports as they finish (see :func:`replay_on_cluster`)."""
+    for future in distributed.as_completed(futures):
+        try:
+            items = future.result()
+        except Exception as err:                 # the task's own error, or KilledWorker
+            items = [BagReport(job.bag, 'done', f'complete in {job.output}')
+                     if job.complete(tables) else
+                     BagReport(job.bag, 'failed', f'its cluster task failed: {err}')
+                     for job in futures[future]]
+        for item in items:
+            reports.append(item)
+            report(item)
 
 
 SUMMARY_NAME = 'fleet_summary.csv'
