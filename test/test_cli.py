@@ -179,6 +179,7 @@ def test_prescribed_translations_from_the_command_line_and_the_batch_csv(tmp_pat
                                  'tilt_y': False}
     # The one loaded roller carries Fx, to the ring tolerance of the solve (1e-6 scaled).
     assert out['rows'][0]['outer'][0] == pytest.approx(1e3, rel=1e-6)
+    assert out['rows'][0]['outer'][1:] == [0.0] * 5          # as published: only the 0 deg one
     cases = tmp_path / 'cases.csv'
     cases.write_text('fx,fy,fz,x,z,tilt_x,tilt_y\n1090e3,0,0,,1.5e-4,0,0\n0,0,550e3,5e-5,,0,0\n')
     assert main(['batch', str(cases), '-o', str(tmp_path / 'out.csv')]) == 0
