@@ -21,8 +21,8 @@ import pytest
 
 from tdirb_ros.core import BearingConfig, BearingModel, LoadCase, SolverOptions, SolveStatus
 from tdirb_ros.core import newton
-from tools.robustness import CELLS, ONE_ROW_CELLS, outer_ring_imbalance, pressed, \
-    random_cases, sweep
+from tools.robustness import CELLS, ONE_ROW_CELLS, outer_ring_imbalance, PAIR_CELLS, \
+    pressed, random_cases, sweep
 
 CASES_PER_CELL = 12
 # The worst cold solve of a sweep, in whole-bearing evaluations (machine-free), for every cell,
@@ -36,13 +36,19 @@ def test_seeded_sweep_converges_balanced_and_bounded(name, overrides, prescribed
     _check_sweep(overrides, random_cases(CASES_PER_CELL, prescribed))
 
 
+@pytest.mark.parametrize('prescribed', [False, True], ids=['free', 'prescribed'])
+@pytest.mark.parametrize('name, overrides', PAIR_CELLS, ids=[n for n, _ in PAIR_CELLS])
+def test_seeded_sweep_of_the_trb_pair_preset(name, overrides, prescribed):
+    _check_sweep(overrides, random_cases(CASES_PER_CELL, prescribed), 'trb_pair_example')
+
+
 @pytest.mark.parametrize('name, overrides', ONE_ROW_CELLS, ids=[n for n, _ in ONE_ROW_CELLS])
 def test_seeded_sweep_of_one_tapered_row(name, overrides):
     _check_sweep(overrides, pressed(random_cases(CASES_PER_CELL, True)))
 
 
-def _check_sweep(overrides, cases):
-    stats = sweep(overrides, cases)
+def _check_sweep(overrides, cases, preset=None):
+    stats = sweep(overrides, cases, preset=preset)
     assert stats.failed == 0, stats.statuses
     # The outer-ring check (C5) holds on every solve: 1e-5 of F_ref.
     assert max(stats.imbalance) <= 1e-5

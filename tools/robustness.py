@@ -53,9 +53,11 @@ CELLS: Tuple[Tuple[str, Dict], ...] = (
     ('clearance 200 um', {'raceway_clearance_m': 200e-6}),
     ('preload -50 um', {'raceway_clearance_m': -50e-6}),
     ('arrangement O', {'arrangement': 'O'}),
-    ('trb_pair 1.2 m X', {'bearing_type': 'trb_pair', 'pair_spacing_m': 1.2}),
-    ('trb_pair 1.2 m O', {'bearing_type': 'trb_pair', 'pair_spacing_m': 1.2,
-                          'arrangement': 'O'}),
+)
+# The shipped TRB-pair preset (O, 1.2 m apart) and the same in X, under the loads above.
+PAIR_CELLS: Tuple[Tuple[str, Dict], ...] = (
+    ('trb_pair_example (O)', {}),
+    ('trb_pair_example, X', {'arrangement': 'X'}),
 )
 # One tapered row takes prescribed tilts only, and an axial load that presses it (|Fz|).
 ONE_ROW_CELLS: Tuple[Tuple[str, Dict], ...] = (
@@ -166,6 +168,8 @@ def table(n: int, out=sys.stderr) -> List[str]:
              '|---|---|---|---|---|---|---|']
     runs = [(name, overrides, prescribed, random_cases(n, prescribed), None)
             for name, overrides in CELLS for prescribed in (False, True)]
+    runs += [(name, overrides, prescribed, random_cases(n, prescribed), 'trb_pair_example')
+             for name, overrides in PAIR_CELLS for prescribed in (False, True)]
     runs += [(name, overrides, True, pressed(random_cases(n, True)), None)
              for name, overrides in ONE_ROW_CELLS]
     runs += [(name, overrides, False, crb_cases(n), 'crb_n305_example')
