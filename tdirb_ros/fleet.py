@@ -154,7 +154,8 @@ def replay_fleet(groups: List[List[BagJob]], model, settings, *, workers: int,
     """
     Replay every group, ``workers`` groups at a time; return one report per input bag.
 
-    A worker process that dies costs only its group: each of its bags is reported done (if its
+    A worker process that dies breaks the pool: each group it broke is tried once more, alone
+    in a fresh worker; a group whose worker dies again has each bag reported done (if its
     outputs are complete) or failed, never missing.
     """
     options = options or {}
@@ -168,9 +169,22 @@ def replay_fleet(groups: List[List[BagJob]], model, settings, *, workers: int,
         for jobs in groups:
             add(replay_group(jobs, model, settings, overwrite, tables, options))
         return reports
+    # A dead worker breaks the whole pool, and with it the groups of the other workers: each
+    # group it broke gets one more try, alone in a fresh worker process (so that a group that
+    # kills its worker again takes no other along); its complete bags are then skipped.
+    broken = _run_pool(groups, model, settings, workers, overwrite, tables, options, add,
+                       last=False)
+    for jobs in broken:
+        _run_pool([jobs], model, settings, 1, overwrite, tables, options, add, last=True)
+    return reports
+
+
+def _run_pool(groups, model, settings, workers, overwrite, tables, options, add, last):
+    """Replay ``groups`` in a fresh pool; return those a dead worker broke (reported if last)."""
     # spawn: each worker a fresh interpreter, no lock inherited from a parent's threads.
     pool = ProcessPoolExecutor(min(workers, len(groups)), initializer=_worker_start,
                                mp_context=multiprocessing.get_context('spawn'))
+    broken = []
     try:
         futures = {pool.submit(replay_group, jobs, model, settings, overwrite, tables,
                                options): jobs for jobs in groups}
@@ -178,9 +192,12 @@ def replay_fleet(groups: List[List[BagJob]], model, settings, *, workers: int,
             try:
                 add(future.result())
             except BrokenProcessPool:
+                if not last:
+                    broken.append(futures[future])
+                    continue
                 add(BagReport(job.bag, 'done', f'complete in {job.output} (its worker died '
                               'after it)') if job.complete(tables) else
-                    BagReport(job.bag, 'failed', 'its worker process died (a re-run '
+                    BagReport(job.bag, 'failed', 'its worker process died, twice (a re-run '
                               'redoes it)') for job in futures[future])
     except BaseException:
         for child in multiprocessing.active_children():
@@ -188,7 +205,7 @@ def replay_fleet(groups: List[List[BagJob]], model, settings, *, workers: int,
         pool.shutdown(wait=True, cancel_futures=True)
         raise
     pool.shutdown()
-    return reports
+    return broken
 
 
 def distributed_module():

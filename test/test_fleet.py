@@ -107,12 +107,15 @@ def test_a_killed_worker_costs_its_bags_a_failed_line_never_silence(tmp_path, tu
     assert main(['replay', *map(str, turbines), '-o', str(out), '--workers', '2']) == 2
     err = capsys.readouterr().err
     lines = [line for line in err.splitlines() if line.startswith('tdirb replay: ')]
-    # Every input has its line: the dead worker's bag failed; the other group, broken with
-    # the pool or finished, is done or failed, and whatever is reported done is complete.
+    # Every input has its line: the dead worker's bag failed (twice).
     for bag in turbines:
         mine = [line for line in lines if f' {bag}:' in line]
         assert len(mine) == 1, (bag, err)
-    assert any(f'failed {turbines[2]}: its worker process died' in line for line in lines)
+    assert any(f'failed {turbines[2]}: its worker process died, twice' in line
+               for line in lines)
+    # The other turbine's group, broken with the pool, was tried again: its bags are done.
+    assert all(any(f'done {bag}:' in line or f'skipped {bag}:' in line for line in lines)
+               for bag in turbines[:2])
     monkeypatch.undo()
     assert main(['replay', *map(str, turbines), '-o', str(out), '--workers', '2']) == 0
 
