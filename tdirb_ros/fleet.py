@@ -195,10 +195,7 @@ def _run_pool(groups, model, settings, workers, overwrite, tables, options, add,
                 if not last:
                     broken.append(futures[future])
                     continue
-                add(BagReport(job.bag, 'done', f'complete in {job.output} (its worker died '
-                              'after it)') if job.complete(tables) else
-                    BagReport(job.bag, 'failed', 'its worker process died, twice (a re-run '
-                              'redoes it)') for job in futures[future])
+                add(_lost(futures[future], tables, 'its worker process died, twice'))
     except BaseException:
         for child in multiprocessing.active_children():
             child.terminate()                  # SIGTERM: each removes its temporaries
@@ -206,6 +203,13 @@ def _run_pool(groups, model, settings, workers, overwrite, tables, options, add,
         raise
     pool.shutdown()
     return broken
+
+
+def _lost(jobs: List[BagJob], tables: bool, why: str) -> List[BagReport]:
+    """Report each bag of a group whose worker was lost: done if complete, else failed."""
+    return [BagReport(job.bag, 'done', f'complete in {job.output} (its worker was lost after '
+                      'it)') if job.complete(tables) else
+            BagReport(job.bag, 'failed', f'{why} (a re-run redoes it)') for job in jobs]
 
 
 def distributed_module():
@@ -255,10 +259,7 @@ def _gather(distributed, futures, tables, reports, report) -> None:
         try:
             items = future.result()
         except Exception as err:                 # the task's own error, or KilledWorker
-            items = [BagReport(job.bag, 'done', f'complete in {job.output}')
-                     if job.complete(tables) else
-                     BagReport(job.bag, 'failed', f'its cluster task failed: {err}')
-                     for job in futures[future]]
+            items = _lost(futures[future], tables, f'its cluster task failed: {err}')
         for item in items:
             reports.append(item)
             report(item)
