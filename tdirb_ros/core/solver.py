@@ -316,18 +316,9 @@ class BearingModel:
             return None
         start = loads.copy()
         start[3:] = np.where(free[3:], -self.contact.ring_force(out.evaluation)[3:], loads[3:])
-        share, step = 0.0, 1.0
-        while share < 1.0 and step >= MIN_MOMENT_STEP:
-            if opts.max_time_s is not None and time.perf_counter() - t0 > opts.max_time_s:
-                return None
-            trial_share = min(1.0, share + step)
-            trial = fast_newton(self.rollers, start + trial_share * (loads - start), free,
-                                out.delta, out.w, out.delta, opts, out.evaluation)
-            log.count(trial)
-            if trial.status.converged:
-                out, share, step = trial, trial_share, min(2.0 * step, 1.0)
-            else:
-                step *= 0.5
+        out, share = _in_steps(out, 1.0, MIN_MOMENT_STEP, lambda prev, _, to: fast_newton(
+            self.rollers, start + to * (loads - start), free, prev.delta, prev.w, prev.delta,
+            opts, prev.evaluation), log, opts, t0)
         return out if share == 1.0 else None
 
     def _open_play(self, loads, free, prescribed, target, opts, t0, log):
@@ -362,19 +353,13 @@ class BearingModel:
         log.count(direct)
         if direct.status.converged:
             return direct, None
-        opened, step = 0.0, 1.0
-        while opened < 1.0 and step >= MIN_PLAY_STEP:
-            if opts.max_time_s is not None and time.perf_counter() - t0 > opts.max_time_s:
-                break
-            trial_share = min(1.0, opened + step)
-            delta, w = self._play_predictor(out, loads, free, (trial_share - opened) * play)
-            with self.contact.clearance(trial_share * play):
-                trial, _ = self._cold_handoff(loads, free, delta, w, brief, t0)
-            log.count(trial)
-            if trial.status.converged:
-                out, opened, step = trial, trial_share, min(2.0 * step, 1.0)
-            else:
-                step *= 0.5
+
+        def wider(prev, done, to):
+            delta, w = self._play_predictor(prev, loads, free, (to - done) * play)
+            with self.contact.clearance(to * play):
+                return self._cold_handoff(loads, free, delta, w, brief, t0)[0]
+
+        out, opened = _in_steps(out, 1.0, MIN_PLAY_STEP, wider, log, opts, t0)
         if opened == 1.0:
             return out, None
         return None, self._play_predictor(out, loads, free, (1.0 - opened) * play)
@@ -398,20 +383,14 @@ class BearingModel:
         if out is None:
             return None
         decades = math.log10(factor)
-        lowered, step = 0.0, 1.0
-        while lowered < decades and step >= MIN_DECADE_STEP:
-            if opts.max_time_s is not None and time.perf_counter() - t0 > opts.max_time_s:
-                return None
-            trial_lowered = min(decades, lowered + step)
-            scale = 10.0 ** (decades - trial_lowered) if trial_lowered < decades else 1.0
+
+        def lower(prev, _, to):
+            scale = 10.0 ** (decades - to) if to < decades else 1.0
             with own_friction(scale):
-                trial = fast_newton(self.rollers, loads * scale, free, out.delta, out.w, target,
-                                    opts)
-            log.count(trial)
-            if trial.status.converged:
-                out, lowered, step = trial, trial_lowered, min(2.0 * step, 1.0)
-            else:
-                step *= 0.5
+                return fast_newton(self.rollers, loads * scale, free, prev.delta, prev.w,
+                                   target, opts)
+
+        out, lowered = _in_steps(out, decades, MIN_DECADE_STEP, lower, log, opts, t0)
         return out if lowered == decades else None
 
     def _play_predictor(self, out, loads, free, more_play):
@@ -479,6 +458,28 @@ class BearingModel:
         m = ev.p + ev.p @ a_inv_p
         k_c = -cm.t_flat.T @ (m @ self.geometry.t_matrix).reshape(-1, 5)
         return loads + cm.ring_force(ev), k_c
+
+
+def _in_steps(out, total, min_step, attempt, log, opts, t0):
+    """
+    Carry the solution ``out`` from 0 to ``total`` in adaptive steps (a continuation).
+
+    Each step is ``attempt(last converged, from, to)``; it doubles (to at most 1) after a
+    success and halves after a failure, down to ``min_step``; the time bound stops it.
+    Returns (the last converged attempt, how far it got).
+    """
+    done, step = 0.0, 1.0
+    while done < total and step >= min_step:
+        if opts.max_time_s is not None and time.perf_counter() - t0 > opts.max_time_s:
+            break
+        to = min(total, done + step)
+        trial = attempt(out, done, to)
+        log.count(trial)
+        if trial.status.converged:
+            out, done, step = trial, to, min(2.0 * step, 1.0)
+        else:
+            step *= 0.5
+    return out, done
 
 
 class _AttemptLog:
