@@ -35,7 +35,7 @@ import math
 
 import numpy as np
 
-from .geometry import Geometry
+from .geometry import Geometry, raceway_normals
 from .units import MPA_TO_PA
 
 # Coefficients of one roller's contact state, the columns an evaluation reduces the slices
@@ -80,15 +80,6 @@ class Evaluation:
         for name in self.__slots__:
             setattr(out, name, getattr(self, name)[mask])
         return out
-
-
-def raceway_normals(g: Geometry):
-    """In-plane generalised raceway normals a_c = (n_c,r, n_c,z, 0), inner and outer, (n, 3)."""
-    a_i = np.zeros((g.n_total, 3))
-    a_i[:, :2] = g.n_i
-    a_o = np.zeros((g.n_total, 3))
-    a_o[:, :2] = g.n_o
-    return a_i, a_o
 
 
 class RollerSet:

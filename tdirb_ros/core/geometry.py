@@ -27,6 +27,7 @@ e_psi that turns e_z towards e_r.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 import math
 
@@ -216,7 +217,7 @@ def build_geometry(cfg: BearingConfig) -> Geometry:
 
     k_reg = np.array([1e-3, 1e-3, 1e-3 * (0.5 * l_we) ** 2])         # model.md Equilibrium
 
-    return Geometry(
+    geometry = Geometry(
         n_rollers=z, n_rows=cfg.rows, n_slices=ns, alpha_i=a_i, alpha_o=a_o, alpha_m=a_m,
         epsilon=eps,
         l_we=l_we, d_m=d_m, roller_length=roller_length, r_im=r_im, h_d=h_d, r_c=r_c,
@@ -229,6 +230,10 @@ def build_geometry(cfg: BearingConfig) -> Geometry:
         flange_gap=cfg.flange_gap_m * M_TO_MM, psi=psi, sign=sign, n_i=n_i, n_o=n_o,
         b_f=b_f, f_i=f_i, f_o=f_o, t_matrix=t_matrix, r_eq_i=r_eq_i, r_eq_o=r_eq_o,
         k_reg=k_reg)
+    if cfg.axial_end_play_m is not None:      # a pair's end play e_a, as the contact play
+        geometry = dataclasses.replace(geometry, clearance=0.5 * end_play_rate(geometry)
+                                       * cfg.axial_end_play_m * M_TO_MM)
+    return geometry
 
 
 def _crown_drop(cfg, s_k, l_we, d_we, e_mod, e_star, r_c, h_d, a_i, eps):
@@ -257,3 +262,45 @@ def _crown_drop(cfg, s_k, l_we, d_we, e_mod, e_star, r_c, h_d, a_i, eps):
     b = math.sqrt(4.0 * (q_d / l_we) * r_eq / (math.pi * e_star))
     a = 0.5 * l_we
     return a_coef * np.log(1.0 / (1.0 - (1.0 - 0.3033 * b / a) * x * x))
+
+
+def raceway_normals(g: Geometry):
+    """In-plane generalised raceway normals a_c = (n_c,r, n_c,z, 0), inner and outer, (n, 3)."""
+    a_i = np.zeros((g.n_total, 3))
+    a_i[:, :2] = g.n_i
+    a_o = np.zeros((g.n_total, 3))
+    a_o[:, :2] = g.n_o
+    return a_i, a_o
+
+
+def rest_pose_map(g: Geometry):
+    """
+    Return the linear map u -> w of the rest pose, w = M u + m0, as (M, m0).
+
+    The pose is that of :meth:`.rollers.RollerSolver.rest_pose`.
+
+    Three conditions per roller: rib approach 0, equal mid-slice approaches at both raceways,
+    tilt half the ring's.
+    """
+    a_i, a_o = raceway_normals(g)
+    e3 = np.zeros((g.n_total, 3))
+    e3[:, 2] = 1.0
+    lhs = np.stack([g.b_f, a_i + a_o, e3], axis=1)               # (n, 3, 3)
+    rhs_u = np.stack([g.b_f, a_i, 0.5 * e3], axis=1)              # rows act on u = T delta
+    lhs_inv = np.linalg.inv(lhs)
+    pose_map = lhs_inv @ rhs_u                                    # (n, 3, 3)
+    offset = lhs_inv @ np.array([-g.flange_gap, 0.0, 0.0])        # (n, 3)
+    return pose_map, offset
+
+
+def end_play_rate(g: Geometry) -> float:
+    """
+    Raceway approach per axial ring motion of a roller in its rest pose (mm/mm).
+
+    A pair's axial end play e_a moves the ring from one bearing's rollers touching to the
+    other's: with per-contact play c that is 2 c / rate, so c = rate e_a / 2.
+    """
+    pose_map, _ = rest_pose_map(g)
+    u = g.t_matrix[0, :, 2]                          # roller 0 for a unit ring motion along z
+    a_i, _ = raceway_normals(g)
+    return abs(float(a_i[0] @ (u - pose_map[0] @ u)))

@@ -37,8 +37,8 @@ import math
 
 import numpy as np
 
-from .contact import ContactModel, Evaluation, raceway_normals, RollerSet
-from .geometry import Geometry
+from .contact import ContactModel, Evaluation, RollerSet
+from .geometry import Geometry, rest_pose_map
 from .linalg import solve_batched
 
 # Roller step limits of one Newton step: translation [mm] and tilt [rad] (the model's
@@ -70,7 +70,7 @@ class RollerSolver:
         self.geometry = g
         self.scale = np.array([1.0, 1.0, 2.0 / g.l_we])      # scaled roller norm (N, N, N mm)
         self.scale_held = self.scale * [1.0, 1.0, 0.0]       # tilt held: forces only
-        self.pose_map, self.pose_offset = _rest_pose(g)
+        self.pose_map, self.pose_offset = rest_pose_map(g)
         self.axis = np.zeros((g.n_total, 3))                  # e_zeta, to the large end
         self.axis[:, 0] = math.sin(g.alpha_m)
         self.axis[:, 1] = -g.sign * math.cos(g.alpha_m)
@@ -337,37 +337,6 @@ class RollerSolver:
             model = cm.assemble(rs, w, q_m, k_m, qf_m, kf_m)
             step = -solve_batched(model.a, model.r)
         return limit_roller_step(step, 1.0)[0]
-
-
-def _rest_pose(g: Geometry):
-    """
-    Linear map u -> w of the rest pose (see :meth:`RollerSolver.rest_pose`): w = M u + m0.
-
-    Three conditions per roller: rib approach 0, equal mid-slice approaches at both raceways,
-    tilt half the ring's.
-    """
-    a_i, a_o = raceway_normals(g)
-    e3 = np.zeros((g.n_total, 3))
-    e3[:, 2] = 1.0
-    lhs = np.stack([g.b_f, a_i + a_o, e3], axis=1)               # (n, 3, 3)
-    rhs_u = np.stack([g.b_f, a_i, 0.5 * e3], axis=1)              # rows act on u = T delta
-    lhs_inv = np.linalg.inv(lhs)
-    pose_map = lhs_inv @ rhs_u                                    # (n, 3, 3)
-    offset = lhs_inv @ np.array([-g.flange_gap, 0.0, 0.0])        # (n, 3)
-    return pose_map, offset
-
-
-def end_play_rate(g: Geometry) -> float:
-    """
-    Raceway approach per axial ring motion of a roller in its rest pose (mm/mm).
-
-    A pair's axial end play e_a moves the ring from one bearing's rollers touching to the
-    other's: with per-contact play c that is 2 c / rate, so c = rate e_a / 2.
-    """
-    pose_map, _ = _rest_pose(g)
-    u = g.t_matrix[0, :, 2]                          # roller 0 for a unit ring motion along z
-    a_i, _ = raceway_normals(g)
-    return abs(float(a_i[0] @ (u - pose_map[0] @ u)))
 
 
 def _flange_ratio(g: Geometry):

@@ -43,8 +43,8 @@ from .newton import (cold_start, continuation, fast_newton, FAST_ROLLER_REACH, j
                      nested_newton, PERSISTENT_FREEZE_BELOW, RING_STEP_LIMITS, scales,
                      stiffless_dof)
 from .results import build_result, SolveResult, SolveState, SolveStatus, WarmCache
-from .rollers import clip_to_ring, end_play_rate, RollerSolver
-from .units import DISPLACEMENT_TO_INTERNAL, LOAD_TO_INTERNAL, M_TO_MM
+from .rollers import clip_to_ring, RollerSolver
+from .units import DISPLACEMENT_TO_INTERNAL, LOAD_TO_INTERNAL
 
 # A warm start the fast path cannot bridge in one go is retried in this many equal steps
 # before the nested Newton (the fewest evaluations over the replay and stream sweeps).
@@ -86,9 +86,6 @@ class BearingModel:
     def __init__(self, config: Optional[BearingConfig] = None):
         self.config = config if config is not None else BearingConfig()
         self.geometry = build_geometry(self.config)
-        if self.config.axial_end_play_m is not None:        # the pair's e_a, as contact play
-            self.geometry = dataclasses.replace(self.geometry, clearance=0.5 * end_play_rate(
-                self.geometry) * self.config.axial_end_play_m * M_TO_MM)
         self.contact = ContactModel(self.geometry)
         self.rollers = RollerSolver(self.contact)
 
