@@ -144,7 +144,8 @@ def build_parser() -> argparse.ArgumentParser:
                     'bearing for every wrench and write OUTPUT_BAG: the input topics unchanged '
                     "plus the live node's outputs (roller_loads/inner|outer|flange, "
                     'contact_pressure, /diagnostics). The output appears only when complete. '
-                    'With several INPUT_BAGs (or --workers), -o is a directory: one output '
+                    'With several INPUT_BAGs (or --workers, --scheduler), -o is a directory: '
+                    'one output '
                     'per input, the bags of one input directory (one turbine) in start-time '
                     'order with the damage handed on, turbines in parallel; a re-run skips '
                     'bags whose outputs are complete.')

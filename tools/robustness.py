@@ -34,7 +34,7 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from tdirb_ros.core import BearingModel, load_config, LoadCase, SolverOptions
+from tdirb_ros.core import BearingConfig, BearingModel, load_config, LoadCase, SolverOptions
 
 SEED = 20261215
 # Wall-clock bound of one solve in the sweeps: a solve that needs more is a failure to report.
@@ -85,7 +85,8 @@ def crb_cases(n: int, seed: int = SEED) -> List[LoadCase]:
     return cases
 
 
-def pressed(cases: List[LoadCase], alpha_o_deg: float = 12.5) -> List[LoadCase]:
+def pressed(cases: List[LoadCase],
+            alpha_o_deg: float = BearingConfig().outer_raceway_angle_deg) -> List[LoadCase]:
     """
     Return ``cases`` with Fz made what a single tapered row can carry: at least 1.1 Fr tan a_o.
 

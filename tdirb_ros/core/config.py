@@ -236,20 +236,19 @@ class BearingConfig:
 
         """
         values = dataclasses.asdict(self)
+        fields = {f.name: f for f in dataclasses.fields(BearingConfig)}
         given = {}
         for key, value in overrides.items():
-            if key not in values:
+            if key not in fields:
                 raise ConfigError(f'unknown bearing key {key!r} (known: {", ".join(values)})')
-            text = dataclasses.fields(BearingConfig)[list(values).index(key)].metadata.get(
-                'text')
+            text = fields[key].metadata.get('text')
             given[key] = _parse_scalar(value) if isinstance(value, str) and not text else value
         kind = given.get('bearing_type', self.bearing_type)
         if kind != self.bearing_type and kind in TYPE_DEFAULTS:
             values.update(TYPE_DEFAULTS[kind])             # the new type's own defaults
-        defaults = {f.name: f.default for f in dataclasses.fields(BearingConfig)}
         for key, types in TYPE_KEYS.items():
             # (A key at its default is no request: a rendered preset lists every key.)
-            if key in given and given[key] != defaults[key] and kind not in types:
+            if key in given and given[key] != fields[key].default and kind not in types:
                 raise ConfigError(f'{key} = {given[key]!r} does not belong to bearing_type '
                                   f'{kind} (it is read by {", ".join(types)})')
         values.update(given)
