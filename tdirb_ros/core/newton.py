@@ -325,7 +325,7 @@ def fast_newton(rollers: RollerSolver, loads, free, delta, w, target, opts: Solv
                     return Attempt(delta, w, SolveStatus.UNRESOLVED_ROLLERS, it, it, err, ev)
                 balances += 1
                 idx = np.flatnonzero(locked)
-                w_b, ev_b, _ = rollers.balance_held_tilts(
+                w_b, ev_b = rollers.balance_held_tilts(
                     idx, cm.u(delta)[idx], w[idx], sc.roller_tolerance,
                     BALANCED_SHARE * budget * g.r_c / idx.size)
                 w = w.copy()
@@ -355,7 +355,7 @@ def fast_newton(rollers: RollerSolver, loads, free, delta, w, target, opts: Solv
         d_w = clip_to_ring(du, d_w, FAST_ROLLER_REACH, 0.5 * g.l_we)
         both = (ev.q_i > 0.0) & (ev.q_o > 0.0)
         idle = None if both.all() else ~both[:, None]
-        unseated = np.flatnonzero(both & (ev.q_f == 0.0)) if g.c_f > 0.0 else ()
+        unseated = np.flatnonzero(both & (ev.q_f == 0.0) & (g.c_f > 0.0))   # none: no rib
         # Backtrack the joint step while the ring residual grows by more than FAST_GROWTH (a
         # roller entering or leaving contact at the edge of the load zone makes the full step
         # overshoot).
@@ -368,7 +368,7 @@ def fast_newton(rollers: RollerSolver, loads, free, delta, w, target, opts: Solv
             u_try = cm.u(delta_try)
             if idle is not None:
                 w_try = np.where(idle, rollers.rest_pose(u_try), w_try)
-            if len(unseated):
+            if unseated.size:
                 w_try[unseated] = rollers.rib_seat(unseated, u_try[unseated], w_try[unseated],
                                                    ev.q_o[unseated])
             ev_try = cm.evaluate(cm.rollers, u_try - w_try, w_try)

@@ -242,8 +242,8 @@ class RollerSolver:
         Such a roller's moment changes sign in a narrow window of tilt where a raceway contact
         moves from one slice to the next (two slices loaded); Newton steps jump over it. A
         bracketing search on the tilt does not: at each trial tilt the forces are balanced
-        (the tilt held) and the moment residual is read. Returns (w (k, 3), ev, balanced (k,)
-        bool: the moment residual below ``moment_tol`` [N mm]).
+        (the tilt held) and the moment residual is read, until it is below ``moment_tol``
+        [N mm]. Returns (w (k, 3), ev) of the best tilt found for each roller.
         """
         rs = self.contact.rollers.subset(idx)
         held = np.ones(idx.size, dtype=bool)
@@ -259,7 +259,7 @@ class RollerSolver:
         direction = -np.sign(f0 * ev0.a[:, 2, 2])
         direction[direction == 0.0] = 1.0
         lo, f_lo, w_lo = w0[:, 2].copy(), f0.copy(), w0.copy()
-        hi, f_hi, w_hi = lo.copy(), f_lo.copy(), w_lo.copy()
+        hi, f_hi = lo.copy(), f_lo.copy()
         found = np.sign(f0) == 0.0
         for sweep in (1.0, -1.0):
             reach = ROLLER_STEP_RAD / 16.0
@@ -270,8 +270,7 @@ class RollerSolver:
                 tilt = base + sweep * direction * reach
                 w_t, _, f_t = moment(tilt, w_base)
                 crossed = ~found & (np.sign(f_t) != np.sign(f_base))
-                hi[crossed], f_hi[crossed], w_hi[crossed] = tilt[crossed], f_t[crossed], \
-                    w_t[crossed]
+                hi[crossed], f_hi[crossed] = tilt[crossed], f_t[crossed]
                 lo[crossed], f_lo[crossed], w_lo[crossed] = base[crossed], f_base[crossed], \
                     w_base[crossed]
                 found |= crossed
@@ -302,7 +301,7 @@ class RollerSolver:
             f_lo = np.where(to_hi & (side == -1), 0.5 * f_lo, f_lo)
             f_hi = np.where(to_lo & (side == 1), 0.5 * f_hi, f_hi)
             side = np.where(to_hi, -1, np.where(to_lo, 1, side))
-        return w_best, ev_best, np.abs(f_best) <= moment_tol
+        return w_best, ev_best
 
     def active_set_direction(self, rs: RollerSet, u, w, a, r):
         """
