@@ -108,9 +108,9 @@ class MonitorCore:
                                  f'{s.frame_id!r}')
             tilts = (misalignment.tilt_x, misalignment.tilt_y) if use_tilts else (None, None)
             case = LoadCase(wrench.loads, (None, None, None) + tilts)
-            problem = self.model.case_problem(case)
-            if problem:
-                raise InputError(problem)
+            # Refuses, before any work, a case the bearing type cannot take (InputError).
+            result = self.model.solve(case, start=self.state, options=SolverOptions(
+                max_iterations=s.max_iterations, max_time_s=s.max_solve_time))
         except InputError as err:
             self.failed += 1
             self.state = None
@@ -118,8 +118,6 @@ class MonitorCore:
             return Outcome(wrench, None, self.hold.apply(input_error_statuses(
                 str(err), self.counts(), s, self.model.geometry.n_rows), wrench.stamp_ns,
                 s.level_hold_s), 'none', age, damage=self.life.state.damage)
-        result = self.model.solve(case, start=self.state, options=SolverOptions(
-            max_iterations=s.max_iterations, max_time_s=s.max_solve_time))
         source = 'misalignment' if use_tilts else 'wrench'
         if result.converged:
             self.solved += 1
