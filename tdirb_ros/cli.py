@@ -292,9 +292,9 @@ def _run_plot(model: BearingModel, args) -> int:
 def _case_title(args) -> str:
     given = (('x', args.x, 'mm'), ('y', args.y, 'mm'), ('z', args.z, 'mm'),
              ('tilt_x', args.tilt_x, 'mrad'), ('tilt_y', args.tilt_y, 'mrad'))
-    tilts = ', '.join(f'{n} {v * 1e3:g} {unit}' for n, v, unit in given if v is not None)
+    held = ', '.join(f'{n} {v * 1e3:g} {unit}' for n, v, unit in given if v is not None)
     return (f'Fx {args.fx / 1e3:g} kN, Fy {args.fy / 1e3:g} kN, Fz {args.fz / 1e3:g} kN'
-            + (f', {tilts} prescribed' if tilts else ''))
+            + (f', {held} prescribed' if held else ''))
 
 
 # --------------------------------------------------------------------------- batch
