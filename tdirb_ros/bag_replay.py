@@ -39,16 +39,17 @@ from rosbags.interfaces import QosTime
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.serde import SerdeError
 from rosbags.typesys import get_typestore, Stores
+import numpy as np
 import yaml
 
 from . import __version__
+from .cdr import ArrayEncoder, diagnostics_cdr
 from .core import BearingModel
 from .health import LEVEL_NAMES
 from .messages import misalignment_sample, speed_sample, wrench_sample, WrenchSample
 from .monitor import MonitorCore
-from .outputs import (array_message, ARRAY_TOPICS, diagnostics_message, DIAGNOSTICS_TOPIC,
-                      life_summary, LIFE_TOPIC, MessageTypes, roller_arrays, scalars,
-                      SCALARS_TOPIC)
+from .outputs import (ARRAY_TOPICS, DIAGNOSTICS_TOPIC, life_summary, LIFE_TOPIC, roller_arrays,
+                      scalars, SCALARS_TOPIC)
 from .pairing import Pairer
 from .settings import MonitorSettings
 from .tables import parquet_module, RowTable, stream_row, TABLE_SUFFIXES, TableError
@@ -58,12 +59,6 @@ MISALIGNMENT_TYPE = 'geometry_msgs/msg/Vector3Stamped'
 ARRAY_TYPE = 'std_msgs/msg/Float64MultiArray'
 DIAGNOSTICS_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-_T = TYPESTORE.types
-ROSBAGS_TYPES = MessageTypes(
-    _T[ARRAY_TYPE], _T['std_msgs/msg/MultiArrayLayout'], _T['std_msgs/msg/MultiArrayDimension'],
-    _T[DIAGNOSTICS_TYPE], _T['diagnostic_msgs/msg/DiagnosticStatus'],
-    _T['diagnostic_msgs/msg/KeyValue'], _T['std_msgs/msg/Header'],
-    _T['builtin_interfaces/msg/Time'], level=int, data=lambda flat: flat)
 INFINITE = QosTime(sec=0x7FFFFFFF, nsec=0xFFFFFFFF)   # rosbag2's "infinite" duration
 # The node's output QoS (reliable, keep last 10), recorded with the output connections.
 OUTPUT_QOS = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE,
@@ -339,12 +334,19 @@ def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_to
                                      typestore=TYPESTORE, offered_qos_profiles=[OUTPUT_QOS])
     next_life = [None]
 
+    encoders = {}
+
+    def encoded(values, layout):
+        # One encoder per layout: the arrays of a bearing keep theirs for the whole bag.
+        key = tuple(layout)
+        if key not in encoders:
+            encoders[key] = ArrayEncoder(layout, int(np.prod([size for _, size, _ in layout])))
+        return encoders[key].encode(values)
+
     def write_life(t_log, stamp_ns):
         status = core.life.status(settings.name, settings.hardware_id)
-        writer.write(diag, t_log, TYPESTORE.serialize_cdr(diagnostics_message(
-            ROSBAGS_TYPES, [status], stamp_ns, ''), DIAGNOSTICS_TYPE))
-        writer.write(life_out, t_log, TYPESTORE.serialize_cdr(array_message(
-            ROSBAGS_TYPES, *life_summary(core.life.values())), ARRAY_TYPE))
+        writer.write(diag, t_log, diagnostics_cdr([status], stamp_ns, ''))
+        writer.write(life_out, t_log, encoded(*life_summary(core.life.values())))
 
     def emit(now_s, flush=False):
         for wrench, misalignment in pairer.ready(now_s, flush=flush):
@@ -355,15 +357,13 @@ def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_to
                 arrays = {name: (values, layout) for name, values in arrays.items()}
                 arrays[SCALARS_TOPIC] = scalars(outcome.result, outcome.life, outcome.damage)
                 for name, (values, layout) in arrays.items():
-                    writer.write(outputs[name], t_log, TYPESTORE.serialize_cdr(
-                        array_message(ROSBAGS_TYPES, values, layout), ARRAY_TYPE))
+                    writer.write(outputs[name], t_log, encoded(values, layout))
                 summary.solved += outcome.result.converged
                 summary.failed += not outcome.result.converged
             else:
                 summary.failed += 1
-            message = diagnostics_message(ROSBAGS_TYPES, outcome.statuses,
-                                          wrench.stamp_ns, wrench.frame_id)
-            writer.write(diag, t_log, TYPESTORE.serialize_cdr(message, DIAGNOSTICS_TYPE))
+            writer.write(diag, t_log, diagnostics_cdr(outcome.statuses, wrench.stamp_ns,
+                                                      wrench.frame_id))
             if sink is not None:
                 sink(outcome)
             summary.last_log = (t_log, wrench.stamp_ns)

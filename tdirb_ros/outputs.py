@@ -16,8 +16,9 @@
 What the monitor publishes, laid out once for the node and the replay.
 
 Topic names, array layouts and the two message builders (Float64MultiArray and
-DiagnosticArray). The builders take a :class:`MessageTypes`: the node passes the rclpy message
-classes, the replay the rosbags ones, so both write the same messages from the same code.
+DiagnosticArray). The builders take a :class:`MessageTypes` (the node passes the rclpy message
+classes); the replay encodes the same layouts and statuses straight to CDR (:mod:`.cdr`, tested
+byte for byte against these builders with the rosbags classes).
 """
 
 from __future__ import annotations
