@@ -34,12 +34,12 @@ import sys
 import time
 from typing import Any, Callable, Optional
 
+import numpy as np
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
 from rosbags.interfaces import QosTime
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.serde import SerdeError
 from rosbags.typesys import get_typestore, Stores
-import numpy as np
 import yaml
 
 from . import __version__

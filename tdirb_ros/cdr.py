@@ -66,7 +66,7 @@ class _Buffer:
         data = text.encode() + b'\x00'
         self.count(len(data), data)
 
-    def bytes(self) -> bytes:
+    def joined(self) -> bytes:
         return b''.join(self.parts)
 
 
@@ -83,7 +83,7 @@ class ArrayEncoder:
         buf.count(0)                                    # layout.data_offset
         buf.count(length)                               # data: count, then float64 aligned 8
         buf.raw(b'\x00' * (-buf.size % 8))
-        self.prefix = buf.bytes()
+        self.prefix = buf.joined()
         self.length = length
 
     def encode(self, values: np.ndarray) -> bytes:
@@ -109,4 +109,4 @@ def diagnostics_cdr(statuses: Sequence[Status], stamp_ns: int, frame_id: str) ->
         for key, value in s.values:
             buf.string(key)
             buf.string(value)
-    return buf.bytes()
+    return buf.joined()

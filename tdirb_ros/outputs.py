@@ -97,6 +97,8 @@ def scalars(result: SolveResult, life=None, damage: float = 0.0) -> Tuple[np.nda
     for row in result.rows:
         values += [row.max_load, row.max_load_azimuth, row.max_pressure, row.non_contact_arc,
                    row.max_flange_load]
+    # A one-row bearing keeps the layout: its row 2 is NaN (as its table columns are empty).
+    values += [np.nan] * (2 - len(result.rows)) * len(ROW_SCALARS)
     values += [float(result.converged), result.iterations, result.evaluations,
                result.residual, result.solve_time]
     values += [life.L10r_Mrev, life.S0, life.damage_rate_per_h] if life is not None \

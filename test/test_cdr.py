@@ -19,10 +19,11 @@ import pytest
 
 from tdirb_ros.bag_replay import TYPESTORE
 from tdirb_ros.cdr import ArrayEncoder, diagnostics_cdr
-from tdirb_ros.core import BearingModel, LoadCase
+from tdirb_ros.core import BearingModel, load_config, LoadCase
 from tdirb_ros.health import Status
 from tdirb_ros.outputs import (array_message, diagnostics_message, LIFE_SUMMARY, life_summary,
-                               MessageTypes, roller_arrays, scalars, slice_arrays)
+                               MessageTypes, roller_arrays, ROW_SCALARS, SCALARS, scalars,
+                               slice_arrays)
 
 ARRAY = 'std_msgs/msg/Float64MultiArray'
 DIAGNOSTICS = 'diagnostic_msgs/msg/DiagnosticArray'
@@ -86,3 +87,12 @@ def test_encoded_diagnostics_read_back():
     assert (message.header.stamp.sec, message.header.stamp.nanosec) == (12, 1)
     assert message.status[0].values[0].key == 'Residual'
     assert message.status[0].level == 2
+
+
+def test_one_row_scalars_keep_the_two_row_layout():
+    # The layout says len(SCALARS); a one-row bearing once sent 14 values under it.
+    model = BearingModel(load_config('crb_n305_example'))
+    values, layout = scalars(model.solve(LoadCase((5e3, 0.0, 0.0, 0.0, 0.0))))
+    assert values.size == layout[0][1] == len(SCALARS)
+    assert np.isnan(values[len(ROW_SCALARS):2 * len(ROW_SCALARS)]).all()
+    assert ArrayEncoder(layout, values.size).encode(values) == _rosbags_array(values, layout)

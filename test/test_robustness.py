@@ -21,8 +21,8 @@ import pytest
 
 from tdirb_ros.core import BearingConfig, BearingModel, LoadCase, SolverOptions, SolveStatus
 from tdirb_ros.core import newton
-from tools.robustness import CELLS, ONE_ROW_CELLS, outer_ring_imbalance, PAIR_CELLS, \
-    pressed, random_cases, sweep
+from tools.robustness import CELLS, light_cases, ONE_ROW_CELLS, outer_ring_imbalance, \
+    PAIR_CELLS, pressed, random_cases, sweep
 
 CASES_PER_CELL = 12
 # The worst cold solve of a sweep, in whole-bearing evaluations (machine-free), for every cell,
@@ -45,6 +45,12 @@ def test_seeded_sweep_of_the_trb_pair_preset(name, overrides, prescribed):
 @pytest.mark.parametrize('name, overrides', ONE_ROW_CELLS, ids=[n for n, _ in ONE_ROW_CELLS])
 def test_seeded_sweep_of_one_tapered_row(name, overrides):
     _check_sweep(overrides, pressed(random_cases(CASES_PER_CELL, True)))
+
+
+def test_seeded_light_combined_loads_without_play():
+    # 1 N - 10 kN in random directions with moments: from cold these took up to 1 350
+    # evaluations (3 of 40 over the 2 s bound); solved at 10 kN and lowered, at most 156.
+    _check_sweep({}, light_cases(2 * CASES_PER_CELL))
 
 
 def _check_sweep(overrides, cases, preset=None):

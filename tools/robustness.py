@@ -72,6 +72,33 @@ CRB_CELLS: Tuple[Tuple[str, Dict], ...] = tuple(
      {'crown_profile': 'iso_log', 'diametral_clearance_m': s_d}) for s_d in (0.0, 10e-6, 50e-6))
 
 
+# Light combined loads (light_cases), every DOF free: without play, and with play, where
+# most of them do not converge yet (fewer cases: each failure costs the 2 s bound).
+LIGHT_CELLS: Tuple[Tuple[str, Dict, int], ...] = (
+    ('light loads 1 N-10 kN', {}, 1),
+    ('light loads, clearance 10 um', {'raceway_clearance_m': 10e-6}, 4),
+    ('light loads, clearance 100 um', {'raceway_clearance_m': 100e-6}, 4),
+)
+
+
+def light_cases(n: int, seed: int = SEED) -> List[LoadCase]:
+    """
+    Return ``n`` seeded light cases: |F| log-uniform in [1 N, 10 kN] in a random direction.
+
+    Seven in ten also carry a moment in a random direction of up to 0.3 m times |F|.
+    """
+    rng = np.random.default_rng(seed + 2)
+    cases = []
+    for _ in range(n):
+        direction = rng.normal(size=3)
+        force = 10.0 ** rng.uniform(0.0, 4.0) * direction / np.linalg.norm(direction)
+        moment = rng.normal(size=2) * float(np.linalg.norm(force)) * 0.3 * rng.uniform()
+        if rng.uniform() < 0.3:
+            moment[:] = 0.0
+        cases.append(LoadCase(tuple(float(v) for v in (*force, *moment))))
+    return cases
+
+
 def crb_cases(n: int, seed: int = SEED) -> List[LoadCase]:
     """Return ``n`` seeded CRB cases: |F| U(3, 20) kN and |M| U(0, 10) N m, random directions."""
     rng = np.random.default_rng(seed)
@@ -175,12 +202,14 @@ def table(n: int, out=sys.stderr) -> List[str]:
              for name, overrides in ONE_ROW_CELLS]
     runs += [(name, overrides, False, crb_cases(n), 'crb_n305_example')
              for name, overrides in CRB_CELLS]
+    runs += [(name, overrides, False, light_cases(max(1, n // fewer)), None)
+             for name, overrides, fewer in LIGHT_CELLS]
     for name, overrides, prescribed, cases, preset in runs:
         stats = sweep(overrides, cases, preset=preset)
         ev, t = np.array(stats.evaluations), np.array(stats.times) * 1e3
         reasons = sorted({s for s in stats.statuses if not s.startswith('converged')})
         failed = f'{stats.failed}' + (f' ({", ".join(reasons)})' if reasons else '')
-        lines.append(f'| {name} | {"prescribed" if prescribed else "free"} | {n} | '
+        lines.append(f'| {name} | {"prescribed" if prescribed else "free"} | {len(cases)} | '
                      f'{failed} | {np.median(ev):.0f} / {np.percentile(ev, 99):.0f} / '
                      f'{ev.max():.0f} | {np.median(t):.1f} / {t.max():.0f} | '
                      f'{max(stats.imbalance, default=0.0):.1e} |')

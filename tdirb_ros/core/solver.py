@@ -19,9 +19,13 @@ A solve tries strategies in order until one converges (docs/solver.md):
 
 1. warm starts only: the fast Newton (:func:`.newton.fast_newton`) from the previous
    solution; then the same in CONTINUATION_PARTS equal steps from the previous case;
-2. from cold (a cold start, or after 1. failed): the nested Newton to a ring residual of
-   COLD_HANDOFF only, then the fast Newton from there;
-3. the nested Newton to the end, from cold (and, for a warm start, from the warm state),
+2. a light load (below LIGHT_START_LOAD): solved at that load, then lowered; a bearing with
+   play: briefly from the cold start that takes up the play, else solved without play and
+   the play opened;
+3. from cold (a cold start, or after the above failed): the nested Newton to a ring residual
+   of COLD_HANDOFF only, then the fast Newton from there; free tilts that defeat it are held
+   first, then released;
+4. the nested Newton to the end, from cold (and, for a warm start, from the warm state),
    first with rollers frozen at the slicing limit kept frozen near convergence, then without.
 """
 
@@ -59,10 +63,10 @@ DIRECT_PLAY_ITERATIONS = 10
 # A bearing with play is solved without it first; the play is then opened in steps, halved on
 # a failure down to this share of the clearance (then the other strategies take over).
 MIN_PLAY_STEP = 1.0 / 64.0
-# A bearing with play under a load below this (N; the largest of |F| and |M| / r_C) is first
-# solved at this load and the load then lowered: light radial loads with 100 um of play ran
-# into the time bound from cold and converge from here (measured).
-PLAY_LIGHT_LOAD = 10e3
+# A load below this (N; the largest of |F| and |M| / r_C) is first solved at this load and
+# then lowered: light loads with 100 um of play ran into the time bound from cold, and light
+# combined loads without play took up to 1 350 evaluations (measured; 156 from here).
+LIGHT_START_LOAD = 10e3
 # Lowering that load: the smallest step still tried, in decades.
 MIN_DECADE_STEP = 1.0 / 16.0
 # Released tilts: the smallest share of the moment still tried in one step.
@@ -211,17 +215,17 @@ class BearingModel:
         cold = cold_start(self.rollers, loads, free, prescribed) if previous is not None \
             else (delta, w)
         nearest = None
+        measure = max(float(np.linalg.norm(loads[:3])),
+                      float(np.linalg.norm(loads[3:])) / self.geometry.r_c)
+        if 0.0 < measure < LIGHT_START_LOAD and not settled():
+            # 2. A light load: solved at a heavier one first, then lowered.
+            lowered = self._lowered_load(loads, free, prescribed, delta, opts, t0, log,
+                                         LIGHT_START_LOAD / measure)
+            if lowered is not None:
+                out = log.add(lowered)
         if self.geometry.clearance > 0.0 and not settled():
-            # 2. A bearing with play: under a light load first at a heavier one, then lowered;
-            # with its tilts held from the play-closing cold start, briefly; else solved
-            # without play, then the play opened.
-            measure = max(float(np.linalg.norm(loads[:3])),
-                          float(np.linalg.norm(loads[3:])) / self.geometry.r_c)
-            if 0.0 < measure < PLAY_LIGHT_LOAD:
-                lowered = self._lowered_load(loads, free, prescribed, delta, opts, t0, log,
-                                             PLAY_LIGHT_LOAD / measure)
-                if lowered is not None:
-                    out = log.add(lowered)
+            # 2b. A bearing with play: with its tilts held from the play-closing cold start,
+            # briefly; else solved without play, then the play opened.
             if not settled() and not free[3:].any():
                 # Tilts held: the cold start that takes up the play lands most cases in a few
                 # iterations (free tilts let the ring rock in its play: those do not).
@@ -363,20 +367,29 @@ class BearingModel:
 
     def _lowered_load(self, loads, free, prescribed, target, opts, t0, log, factor):
         """
-        Solve a light load on a bearing with play from ``factor`` times the load, lowered.
+        Solve a light load from ``factor`` times the load, lowered.
 
-        Under a light load the ring floats in its play on a few barely touching rollers, and
-        the cold strategies creep. At PLAY_LIGHT_LOAD the case is robust; from its solution
+        Under a light load few rollers touch, barely (with play the ring floats in it), and
+        the cold strategies creep. At LIGHT_START_LOAD the case is robust; from its solution
         the load goes down in steps of up to a decade (halved when one fails), each a warm fast
-        solve with the friction mobilisation of its own load. Returns the attempt at the load
-        itself, or None.
+        solve with the friction mobilisation of its own load; without play a step the fast
+        path cannot take gets the nested Newton from the same start before it is halved (with
+        play that run creeps: measured 7 -> 27 failures in 40 light cases at 10 um). Returns
+        the attempt at the load itself, or None.
         """
         def own_friction(scale):        # each load with its own friction mobilisation
             f_ref = scales(self.rollers, loads * scale, free).f_ref
             return self.contact.mobilised_friction(self.contact.light_load_mobilisation(f_ref))
 
         with own_friction(factor):
-            out, _ = self._open_play(loads * factor, free, prescribed, target, opts, t0, log)
+            if self.geometry.clearance > 0.0:
+                out, _ = self._open_play(loads * factor, free, prescribed, target, opts, t0,
+                                         log)
+            else:
+                out, _ = self._cold_handoff(loads * factor, free, *cold_start(
+                    self.rollers, loads * factor, free, prescribed), opts, t0)
+                log.count(out)
+                out = out if out.status.converged else None
         if out is None:
             return None
         decades = math.log10(factor)
@@ -384,8 +397,13 @@ class BearingModel:
         def lower(prev, _, to):
             scale = 10.0 ** (decades - to) if to < decades else 1.0
             with own_friction(scale):
-                return fast_newton(self.rollers, loads * scale, free, prev.delta, prev.w,
-                                   target, opts)
+                out = fast_newton(self.rollers, loads * scale, free, prev.delta, prev.w,
+                                  target, opts)
+                if out.status.converged or self.geometry.clearance > 0.0:
+                    return out
+                log.count(out)
+                return nested_newton(self.rollers, loads * scale, free, prev.delta, prev.w,
+                                     opts, t0, PERSISTENT_FREEZE_BELOW)
 
         out, lowered = _in_steps(out, decades, MIN_DECADE_STEP, lower, log, opts, t0)
         return out if lowered == decades else None
