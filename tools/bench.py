@@ -186,11 +186,51 @@ def _replay_section():
                          f'{r["elapsed"]:.1f} | {r["read"] / r["elapsed"]:.0f} | '
                          f'{r["maxrss_mb"]:.0f} |')
             print(lines[-1], file=sys.stderr)
+        split = _replay_split(generated[0][1], Path(tmp))
     lines += ['', 'Target (issue 3): >= 500 wrench messages/s for case (a)-type loads; memory '
               'independent of bag length (compare the peak RSS of 1 000 and 100 000 '
-              'wrenches).', '',
+              'wrenches). Issue 13 asks >= 5 000 per core.', '', split, '',
               steal.line(), '']
     return lines
+
+
+def _replay_split(bag: Path, tmp: Path) -> str:
+    """
+    Where a replayed wrench's time goes: the same bag replayed three times in this process.
+
+    Once as it is, once with every solve replaced by one fixed result (everything but the
+    solve), once with its life evaluation fixed too (the bag, messages and diagnostics).
+    """
+    from tdirb_ros.bag_replay import replay
+    from tdirb_ros.core import LoadCase
+    from tdirb_ros.core.life import LifeModel
+    model = BearingModel()
+    e0 = model.evaluations
+    full = replay(bag, tmp / 'split_full', model)
+    evaluations = (model.evaluations - e0) / full.read
+    fixed = model.solve(LoadCase((1090e3, 0.0, 500e3, 0.0, 0.0)))
+    stub = BearingModel()
+    stub.solve = lambda case, start=None, options=None: fixed
+    no_solve = replay(bag, tmp / 'split_no_solve', stub)
+    rated = LifeModel(stub).evaluate(fixed, 12.0)
+    evaluate = LifeModel.evaluate
+    LifeModel.evaluate = lambda self, result, rpm: rated
+    try:
+        rest = replay(bag, tmp / 'split_rest', stub)
+    finally:
+        LifeModel.evaluate = evaluate
+    per = [r.elapsed / r.read * 1e6 for r in (full, no_solve, rest)]
+    solve_us, life_us, rest_us = per[0] - per[1], per[1] - per[2], per[2]
+    eval_us, step_us = _reference_costs(model)
+    return (f'Where a wrench of the generated 2,000-message bag goes (same bag replayed three '
+            f'times in one process: as it is, every solve replaced by one fixed result, and '
+            f'its life too): {per[0]:.0f} us per wrench = solve {solve_us:.0f} us '
+            f'({evaluations:.2f} evaluations of all rollers per solve; one evaluation '
+            f'{eval_us:.0f} us and one joint step {step_us:.0f} us in this run) + life and '
+            f'damage {life_us:.0f} us + reading, pairing, statuses, encoding and writing '
+            f'{rest_us:.0f} us. 5 000 wrenches/s is 200 us per wrench: the solve\'s numerics '
+            f'alone (evaluations and joint steps) take about '
+            f'{evaluations * (eval_us + step_us):.0f} us.')
 
 
 def _fleet_section():
@@ -203,30 +243,37 @@ def _fleet_section():
              '|---|---|---|---|']
     steal = StealMeter()
     with tempfile.TemporaryDirectory() as tmp:
-        # 2 x 2 bags of 2000 wrenches + 2000 misalignments (100 s at 20 Hz), case (a)-type.
-        samples = paper_axial_sweep(seconds_per_step=100.0 / 22)
-        bags = [Path(tmp) / f'wt0{t}' / f'wt0{t}_part{k}' for t in (1, 2) for k in (1, 2)]
-        for k, bag in enumerate(bags):
-            half = len(samples) // 2
-            write_bag(bag, samples[:half] if k % 2 == 0 else samples[half:])
         walls = {}
-        for workers in (1, 2):
-            t0 = time.perf_counter()
-            subprocess.run([sys.executable, '-m', 'tdirb_ros.cli', 'replay', *map(str, bags),
-                            '-o', str(Path(tmp) / f'out{workers}'), '--workers', str(workers)],
-                           capture_output=True, text=True, check=True)
-            walls[workers] = time.perf_counter() - t0
-            lines.append(f'| {workers} | {len(bags)} | {walls[workers]:.1f} | '
-                         f'{walls[1] / walls[workers]:.2f} |')
-            print(lines[-1], file=sys.stderr)
-        dask = _dask_wall(bags, Path(tmp) / 'out_dask')
+        # 2 x 2 bags of 1 000 and of 10 000 wrenches (as many misalignments), case (a)-type.
+        for wrenches in (1_000, 10_000):
+            samples = paper_axial_sweep(seconds_per_step=2 * wrenches / 20.0 / 22)
+            bags = [Path(tmp) / str(wrenches) / f'wt0{t}' / f'wt0{t}_part{k}'
+                    for t in (1, 2) for k in (1, 2)]
+            for k, bag in enumerate(bags):
+                half = len(samples) // 2
+                write_bag(bag, samples[:half] if k % 2 == 0 else samples[half:])
+            for workers in (1, 2):
+                t0 = time.perf_counter()
+                subprocess.run([sys.executable, '-m', 'tdirb_ros.cli', 'replay',
+                                *map(str, bags), '-o', str(Path(tmp) / f'out{wrenches}_{workers}'),
+                                '--workers', str(workers)],
+                               capture_output=True, text=True, check=True)
+                walls[wrenches, workers] = time.perf_counter() - t0
+                lines.append(f'| {workers} | {len(bags)} x {wrenches:,} wrenches | '
+                             f'{walls[wrenches, workers]:.1f} | '
+                             f'{walls[wrenches, 1] / walls[wrenches, workers]:.2f} |')
+                print(lines[-1], file=sys.stderr)
+            if wrenches == 1_000:
+                small = bags
+        dask = _dask_wall(small, Path(tmp) / 'out_dask')
         if dask is not None:
-            lines.append(f'| Dask LocalCluster, 2 workers | {len(bags)} | {dask:.1f} | '
-                         f'{walls[1] / dask:.2f} |')
+            lines.append(f'| Dask LocalCluster, 2 workers | {len(small)} x 1,000 wrenches | '
+                         f'{dask:.1f} | {walls[1_000, 1] / dask:.2f} |')
     lines += ['', 'Goal (issue 13): >= 1.8x with 2 workers on this 2-core machine. Each run is '
-              'one CLI process (start-up and worker spawn included).']
+              'one CLI process (start-up and worker spawn included: a fixed cost that weighs '
+              'less on longer bags).']
     if dask is not None:
-        per_bag = (dask - walls[2]) / len(bags)
+        per_bag = (dask - walls[1_000, 2]) / len(small)
         lines.append('On a Dask cluster (LocalCluster on 127.0.0.1, started before and not '
                      f'timed, as an existing cluster would be): {per_bag:+.2f} s per bag '
                      'against 2 local worker processes.')

@@ -212,8 +212,10 @@ class BearingModel:
                     and np.array_equal(cache.free, free):
                 out = log.add(continuation(self.rollers, loads, delta, free, previous[0], w,
                                            cache, opts, CONTINUATION_PARTS))
-        cold = cold_start(self.rollers, loads, free, prescribed) if previous is not None \
-            else (delta, w)
+        cold = None                     # the cold start, when a warm one did not settle it
+        if not settled():
+            cold = cold_start(self.rollers, loads, free, prescribed) if previous is not None \
+                else (delta, w)
         nearest = None
         measure = max(float(np.linalg.norm(loads[:3])),
                       float(np.linalg.norm(loads[3:])) / self.geometry.r_c)
@@ -256,7 +258,7 @@ class BearingModel:
         # rollers frozen at the slicing limit kept frozen near convergence, then without.
         # Not after an attempt ended with rollers that have no moment equilibrium at this
         # slicing (UNRESOLVED_ROLLERS): a longer search does not give them one.
-        starts = [] if exhausted else [cold]
+        starts = [] if exhausted or cold is None else [cold]
         if previous is not None:
             starts.append((delta, w))
         for start_state in starts:
@@ -531,7 +533,8 @@ class _AttemptLog:
 
 def _warm_state(start: Optional[SolveState], n: int):
     """Return (delta, w) of a usable warm start (finite, of this bearing's shape), or None."""
+    # (A sum is finite only if every term is: one reduction instead of two isfinite passes.)
     if start is None or start.delta.shape != (5,) or start.w.shape != (n, 3) \
-            or not np.all(np.isfinite(start.delta)) or not np.all(np.isfinite(start.w)):
+            or not math.isfinite(float(start.delta.sum()) + float(start.w.sum())):
         return None
     return start.delta, start.w
