@@ -228,7 +228,7 @@ def _replay_split(bag: Path, tmp: Path) -> str:
             f'({evaluations:.2f} evaluations of all rollers per solve; one evaluation '
             f'{eval_us:.0f} us and one joint step {step_us:.0f} us in this run) + life and '
             f'damage {life_us:.0f} us + reading, pairing, statuses, encoding and writing '
-            f'{rest_us:.0f} us. 5 000 wrenches/s is 200 us per wrench: the solve\'s numerics '
+            f'{rest_us:.0f} us. 5 000 wrenches/s is 200 us per wrench: the numerics of a solve '
             f'alone (evaluations and joint steps) take about '
             f'{evaluations * (eval_us + step_us):.0f} us.')
 
