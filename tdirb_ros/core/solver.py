@@ -375,8 +375,8 @@ class BearingModel:
         the cold strategies creep. At LIGHT_START_LOAD the case is robust; from its solution
         the load goes down in steps of up to a decade (halved when one fails), each a warm fast
         solve with the friction mobilisation of its own load; without play a step the fast
-        path cannot take gets the nested Newton from the same start before it is halved (with
-        play that run creeps: measured 7 -> 27 failures in 40 light cases at 10 um). Returns
+        path cannot take gets a brief nested Newton from the same start before it is halved
+        (with play that run creeps: measured 7 -> 27 failures in 40 light cases at 10 um). Returns
         the attempt at the load itself, or None.
         """
         def own_friction(scale):        # each load with its own friction mobilisation
@@ -405,8 +405,9 @@ class BearingModel:
                     return out
                 log.count(out)
                 return nested_newton(self.rollers, loads * scale, free, prev.delta, prev.w,
-                                     opts, t0, PERSISTENT_FREEZE_BELOW)
+                                     brief, t0, PERSISTENT_FREEZE_BELOW)
 
+        brief = dataclasses.replace(opts, max_iterations=DIRECT_PLAY_ITERATIONS)
         out, lowered = _in_steps(out, decades, MIN_DECADE_STEP, lower, log, opts, t0)
         return out if lowered == decades else None
 
@@ -482,8 +483,9 @@ def _in_steps(out, total, min_step, attempt, log, opts, t0):
     Carry the solution ``out`` from 0 to ``total`` in adaptive steps (a continuation).
 
     Each step is ``attempt(last converged, from, to)``; it doubles (to at most 1) after a
-    success and halves after a failure, down to ``min_step``; the time bound stops it.
-    Returns (the last converged attempt, how far it got).
+    success and halves after a failure, down to ``min_step``, and again while it would still
+    reach the ``to`` that failed (a step cut short by ``total`` would be the same attempt
+    again); the time bound stops it. Returns (the last converged attempt, how far it got).
     """
     done, step = 0.0, 1.0
     while done < total and step >= min_step:
@@ -496,6 +498,8 @@ def _in_steps(out, total, min_step, attempt, log, opts, t0):
             out, done, step = trial, to, min(2.0 * step, 1.0)
         else:
             step *= 0.5
+            while done + step >= to and step >= min_step:
+                step *= 0.5
     return out, done
 
 
