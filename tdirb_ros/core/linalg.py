@@ -57,7 +57,8 @@ def inverse_batched(a, locked=None):
     f = a.reshape(-1, 9)
     g = f[:, _ADJ].reshape(-1, 4, 9)
     adj = g[:, 0] * g[:, 1] - g[:, 2] * g[:, 3]
-    det = np.add.reduce(f[:, :3] * adj[:, ::3], axis=1)
+    terms = f[:, :3] * adj[:, ::3]
+    det = terms[:, 0] + terms[:, 1] + terms[:, 2]            # (as a reduction over 3, cheaper)
     if np.minimum.reduce(np.abs(det)) > 0.0 and math.isfinite(np.add.reduce(det)):
         return (adj / det[:, None]).reshape(-1, 3, 3)
     with np.errstate(divide='ignore', invalid='ignore'):

@@ -86,7 +86,10 @@ class RollerSolver:
         scale = self.scale
         if locked is not None and locked.any():
             scale = np.where(locked[:, None, None], self.scale_held, scale)
-        return np.minimum.reduce(np.maximum.reduce(np.abs(ev.residuals * scale), axis=2), axis=1)
+        a = np.abs(ev.residuals * scale)
+        # Column by column: a reduction along an axis of 3 costs twice these two ufuncs.
+        largest = np.maximum(np.maximum(a[:, :, 0], a[:, :, 1]), a[:, :, 2])
+        return np.minimum(largest[:, 0], largest[:, 1])
 
     def merit(self, r, locked):
         """Scaled squared roller residual; a held tilt's moment does not count."""
