@@ -64,8 +64,8 @@ DIRECT_PLAY_ITERATIONS = 10
 # a failure down to this share of the clearance (then the other strategies take over).
 MIN_PLAY_STEP = 1.0 / 64.0
 # A load below this (N; the largest of |F| and |M| / r_C) is first solved at this load and
-# then lowered: light loads with 100 um of play ran into the time bound from cold, and light
-# combined loads without play took up to 1 350 evaluations (measured; 156 from here).
+# then lowered: light loads with 100 um of play ran into the time bound from cold, and of 200
+# light combined loads without play 15 did (5 from here; BENCHMARKS.md).
 LIGHT_START_LOAD = 10e3
 # Lowering that load: the smallest step still tried, in decades.
 MIN_DECADE_STEP = 1.0 / 16.0
@@ -217,9 +217,9 @@ class BearingModel:
             cold = cold_start(self.rollers, loads, free, prescribed) if previous is not None \
                 else (delta, w)
         nearest = None
-        measure = max(float(np.linalg.norm(loads[:3])),
-                      float(np.linalg.norm(loads[3:])) / self.geometry.r_c)
-        if 0.0 < measure < LIGHT_START_LOAD and not settled():
+        measure = 0.0 if settled() else max(float(np.linalg.norm(loads[:3])),
+                                            float(np.linalg.norm(loads[3:])) / self.geometry.r_c)
+        if 0.0 < measure < LIGHT_START_LOAD:
             # 2. A light load: solved at a heavier one first, then lowered.
             lowered = self._lowered_load(loads, free, prescribed, delta, opts, t0, log,
                                          LIGHT_START_LOAD / measure)
