@@ -204,3 +204,22 @@ def test_a_solve_out_of_time_returns_its_best_state_saying_so(paper_model):
     r = paper_model.solve(case, options=SolverOptions(max_time_s=1e-9))
     assert r.status is SolveStatus.TIME_LIMIT and not r.converged
     assert math.isfinite(r.residual) and r.residual > 0.0
+
+
+def test_a_failed_continuation_step_is_never_tried_again_unchanged():
+    # A step cut short by the total (here 0.044 of 1) once failed five times over, unchanged.
+    from tdirb_ros.core.solver import _AttemptLog, _in_steps
+    tried = []
+
+    def attempt(prev, done, to):
+        tried.append((done, to))
+        status = SolveStatus.CONVERGED if to - done <= 0.02 else SolveStatus.FAST_FAILED
+        return newton.Attempt(prev.delta, prev.w, status, 1, 1, 0.0, None)
+
+    start = newton.Attempt(np.zeros(5), np.zeros((1, 3)), SolveStatus.CONVERGED, 0, 0, 0.0,
+                           None)
+    out, reached = _in_steps(start, 0.044, 1.0 / 64.0, attempt, _AttemptLog(np.zeros(5),
+                             np.ones(5, dtype=bool)), SolverOptions(), 0.0)
+    assert reached == pytest.approx(0.044)
+    assert len(tried) == len(set(tried))
+    assert tried[:3] == [(0.0, 0.044), (0.0, 0.03125), (0.0, 0.015625)]
