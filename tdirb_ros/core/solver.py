@@ -65,8 +65,11 @@ DIRECT_PLAY_ITERATIONS = 10
 MIN_PLAY_STEP = 1.0 / 64.0
 # A load below this (N; the largest of |F| and |M| / r_C) is first solved at this load and
 # then lowered: light loads with 100 um of play ran into the time bound from cold, and of 200
-# light combined loads without play 15 did (5 from here; BENCHMARKS.md).
+# light combined loads without play 15 did (3 from here; BENCHMARKS.md).
 LIGHT_START_LOAD = 10e3
+# Where the start load itself defeats the cold strategies, this many times it is tried (200
+# light cases without play: 5 -> 3 over the 2 s bound; 4 tried: the same).
+HEAVIER_START = 2.0
 # Lowering that load: the smallest step still tried, in decades.
 MIN_DECADE_STEP = 1.0 / 16.0
 # Released tilts: the smallest share of the moment still tried in one step.
@@ -372,26 +375,30 @@ class BearingModel:
         Solve a light load from ``factor`` times the load, lowered.
 
         Under a light load few rollers touch, barely (with play the ring floats in it), and
-        the cold strategies creep. At LIGHT_START_LOAD the case is robust; from its solution
-        the load goes down in steps of up to a decade (halved when one fails), each a warm fast
-        solve with the friction mobilisation of its own load; without play a step the fast
-        path cannot take gets a brief nested Newton from the same start before it is halved
-        (with play that run creeps: measured 7 -> 27 failures in 40 light cases at 10 um). Returns
-        the attempt at the load itself, or None.
+        the cold strategies creep. At LIGHT_START_LOAD (or, failing that, HEAVIER_START times
+        it) the case is robust; from its solution the load goes down in steps of up to a
+        decade (halved when one fails), each a warm fast solve with the friction mobilisation
+        of its own load; without play a step the fast path cannot take gets a brief nested
+        Newton from the same start before it is halved (with play that run creeps: measured
+        7 -> 27 failures in 40 light cases at 10 um). Returns the attempt at the load itself,
+        or None.
         """
         def own_friction(scale):        # each load with its own friction mobilisation
             f_ref = scales(self.rollers, loads * scale, free).f_ref
             return self.contact.mobilised_friction(self.contact.light_load_mobilisation(f_ref))
 
-        with own_friction(factor):
-            if self.geometry.clearance > 0.0:
-                out, _ = self._open_play(loads * factor, free, prescribed, target, opts, t0,
-                                         log)
-            else:
-                out, _ = self._cold_handoff(loads * factor, free, *cold_start(
-                    self.rollers, loads * factor, free, prescribed), opts, t0)
-                log.count(out)
-                out = out if out.status.converged else None
+        for factor in (factor, HEAVIER_START * factor):
+            with own_friction(factor):
+                if self.geometry.clearance > 0.0:
+                    out, _ = self._open_play(loads * factor, free, prescribed, target, opts,
+                                             t0, log)
+                else:
+                    out, _ = self._cold_handoff(loads * factor, free, *cold_start(
+                        self.rollers, loads * factor, free, prescribed), opts, t0)
+                    log.count(out)
+                    out = out if out.status.converged else None
+            if out is not None:
+                break
         if out is None:
             return None
         decades = math.log10(factor)
