@@ -21,6 +21,7 @@ import pytest
 
 from tdirb_ros.core import BearingConfig, BearingModel, LoadCase, SolverOptions, SolveStatus
 from tdirb_ros.core import newton
+from tdirb_ros.core.attempts import AttemptLog, in_steps
 from tools.robustness import CELLS, light_cases, ONE_ROW_CELLS, outer_ring_imbalance, \
     PAIR_CELLS, pressed, random_cases, sweep
 
@@ -208,7 +209,6 @@ def test_a_solve_out_of_time_returns_its_best_state_saying_so(paper_model):
 
 def test_a_failed_continuation_step_is_never_tried_again_unchanged():
     # A step cut short by the total (here 0.044 of 1) once failed five times over, unchanged.
-    from tdirb_ros.core.solver import _AttemptLog, _in_steps
     tried = []
 
     def attempt(prev, done, to):
@@ -218,8 +218,8 @@ def test_a_failed_continuation_step_is_never_tried_again_unchanged():
 
     start = newton.Attempt(np.zeros(5), np.zeros((1, 3)), SolveStatus.CONVERGED, 0, 0, 0.0,
                            None)
-    out, reached = _in_steps(start, 0.044, 1.0 / 64.0, attempt, _AttemptLog(np.zeros(5),
-                             np.ones(5, dtype=bool)), SolverOptions(), 0.0)
+    log = AttemptLog(np.zeros(5), np.ones(5, dtype=bool))
+    out, reached = in_steps(start, 0.044, 1.0 / 64.0, attempt, log, SolverOptions(), 0.0)
     assert reached == pytest.approx(0.044)
     assert len(tried) == len(set(tried))
     assert tried[:3] == [(0.0, 0.044), (0.0, 0.03125), (0.0, 0.015625)]

@@ -38,6 +38,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from .attempts import AttemptLog, in_steps
 from .config import BearingConfig
 from .contact import ContactModel
 from .geometry import build_geometry
@@ -195,7 +196,7 @@ class BearingModel:
         else:
             delta, w = previous[0].copy(), previous[1].copy()
             delta[~free] = prescribed[~free]
-        log = _AttemptLog(delta, free)
+        log = AttemptLog(delta, free)
         out = None
 
         def settled():
@@ -322,7 +323,7 @@ class BearingModel:
             return None
         start = loads.copy()
         start[3:] = np.where(free[3:], -self.contact.ring_force(out.evaluation)[3:], loads[3:])
-        out, share = _in_steps(out, 1.0, MIN_MOMENT_STEP, lambda prev, _, to: fast_newton(
+        out, share = in_steps(out, 1.0, MIN_MOMENT_STEP, lambda prev, _, to: fast_newton(
             self.rollers, start + to * (loads - start), free, prev.delta, prev.w, prev.delta,
             opts, prev.evaluation), log, opts, t0)
         return out if share == 1.0 else None
@@ -365,7 +366,7 @@ class BearingModel:
             with self.contact.clearance(to * play):
                 return self._cold_handoff(loads, free, delta, w, brief, t0)[0]
 
-        out, opened = _in_steps(out, 1.0, MIN_PLAY_STEP, wider, log, opts, t0)
+        out, opened = in_steps(out, 1.0, MIN_PLAY_STEP, wider, log, opts, t0)
         if opened == 1.0:
             return out, None
         return None, self._play_predictor(out, loads, free, (1.0 - opened) * play)
@@ -415,7 +416,7 @@ class BearingModel:
                                      brief, t0, PERSISTENT_FREEZE_BELOW)
 
         brief = dataclasses.replace(opts, max_iterations=DIRECT_PLAY_ITERATIONS)
-        out, lowered = _in_steps(out, decades, MIN_DECADE_STEP, lower, log, opts, t0)
+        out, lowered = in_steps(out, decades, MIN_DECADE_STEP, lower, log, opts, t0)
         return out if lowered == decades else None
 
     def _play_predictor(self, out, loads, free, more_play):
@@ -483,63 +484,6 @@ class BearingModel:
         m = ev.p + ev.p @ a_inv_p
         k_c = -cm.t_flat.T @ (m @ self.geometry.t_matrix).reshape(-1, 5)
         return loads + cm.ring_force(ev), k_c
-
-
-def _in_steps(out, total, min_step, attempt, log, opts, t0):
-    """
-    Carry the solution ``out`` from 0 to ``total`` in adaptive steps (a continuation).
-
-    Each step is ``attempt(last converged, from, to)``; it doubles (to at most 1) after a
-    success and halves after a failure, down to ``min_step``, and again while it would still
-    reach the ``to`` that failed (a step cut short by ``total`` would be the same attempt
-    again); the time bound stops it. Returns (the last converged attempt, how far it got).
-    """
-    done, step = 0.0, 1.0
-    while done < total and step >= min_step:
-        if opts.max_time_s is not None and time.perf_counter() - t0 > opts.max_time_s:
-            break
-        to = min(total, done + step)
-        trial = attempt(out, done, to)
-        log.count(trial)
-        if trial.status.converged:
-            out, done, step = trial, to, min(2.0 * step, 1.0)
-        else:
-            step *= 0.5
-            while done + step >= to and step >= min_step:
-                step *= 0.5
-    return out, done
-
-
-class _AttemptLog:
-    """The work of every strategy of one solve, and the attempts that ended at its case."""
-
-    def __init__(self, target, free):
-        self.target, self.free = target, free
-        self.spent = np.zeros(2, dtype=int)        # outer and roller iterations
-        self.finished = []
-        self.unresolved = 0
-
-    def count(self, attempt):
-        """Add an attempt's work only (it was at another problem, e.g. a smaller play)."""
-        self.spent += attempt[3:5]
-
-    def add(self, attempt):
-        """Add an attempt at this case (unless it stopped on its way to the prescription)."""
-        self.count(attempt)
-        if np.array_equal(attempt.delta[~self.free], self.target[~self.free]):
-            self.finished.append(attempt)
-        self.unresolved += attempt.status is SolveStatus.UNRESOLVED_ROLLERS
-        return attempt
-
-    def best(self, status):
-        """Return the lowest-residual attempt at this case, with ``status`` (why it ended)."""
-        if not self.finished:
-            return None
-        best = min(self.finished, key=lambda a: a.residual if a.residual == a.residual
-                   else math.inf)
-        if best.status is SolveStatus.UNRESOLVED_ROLLERS:
-            return best                 # that is why it is not converged, whatever ran after
-        return best._replace(status=status)
 
 
 def _warm_state(start: Optional[SolveState], n: int):
