@@ -34,7 +34,6 @@ import sys
 import time
 from typing import Any, Callable, Optional
 
-import numpy as np
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
 from rosbags.interfaces import QosTime
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
@@ -43,7 +42,7 @@ from rosbags.typesys import get_typestore, Stores
 import yaml
 
 from . import __version__
-from .cdr import ArrayEncoder, diagnostics_cdr
+from .cdr import array_cdr, diagnostics_cdr
 from .core import BearingModel
 from .health import LEVEL_NAMES
 from .messages import misalignment_sample, speed_sample, wrench_sample, WrenchSample
@@ -334,19 +333,10 @@ def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_to
                                      typestore=TYPESTORE, offered_qos_profiles=[OUTPUT_QOS])
     next_life = [None]
 
-    encoders = {}
-
-    def encoded(values, layout):
-        # One encoder per layout: the arrays of a bearing keep theirs for the whole bag.
-        key = tuple(layout)
-        if key not in encoders:
-            encoders[key] = ArrayEncoder(layout, int(np.prod([size for _, size, _ in layout])))
-        return encoders[key].encode(values)
-
     def write_life(t_log, stamp_ns):
         status = core.life.status(settings.name, settings.hardware_id)
         writer.write(diag, t_log, diagnostics_cdr([status], stamp_ns, ''))
-        writer.write(life_out, t_log, encoded(*life_summary(core.life.values())))
+        writer.write(life_out, t_log, array_cdr(*life_summary(core.life.values())))
 
     def emit(now_s, flush=False):
         for wrench, misalignment in pairer.ready(now_s, flush=flush):
@@ -357,7 +347,7 @@ def _run(reader, writer, model, settings, summary, wrench_topic, misalignment_to
                 arrays = {name: (values, layout) for name, values in arrays.items()}
                 arrays[SCALARS_TOPIC] = scalars(outcome.result, outcome.life, outcome.damage)
                 for name, (values, layout) in arrays.items():
-                    writer.write(outputs[name], t_log, encoded(values, layout))
+                    writer.write(outputs[name], t_log, array_cdr(values, layout))
                 summary.solved += outcome.result.converged
                 summary.failed += not outcome.result.converged
             else:

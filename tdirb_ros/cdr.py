@@ -19,7 +19,7 @@ A generic serializer walks a message object field by field; the replay writes ab
 messages per wrench of only two fixed types, so it encodes them directly:
 ``std_msgs/Float64MultiArray`` of a fixed layout is a constant prefix and the data, and
 ``diagnostic_msgs/DiagnosticArray`` is strings and counts. Both are checked byte for byte
-against the rosbags serializer (test_bag_replay).
+against the rosbags serializer (test_cdr).
 
 CDR little endian (what rosbag2 records): a 4-byte encapsulation header, then every value
 aligned to its own size counted from the end of that header; a string is its uint32 length
@@ -28,8 +28,10 @@ including the NUL, the UTF-8 bytes and the NUL; a sequence its uint32 count, the
 
 from __future__ import annotations
 
+import functools
+import math
 import struct
-from typing import List, Sequence
+from typing import List, Sequence, Tuple
 
 import numpy as np
 
@@ -71,9 +73,10 @@ class _Buffer:
 
 
 class ArrayEncoder:
-    """``std_msgs/Float64MultiArray`` of one layout and length: a constant prefix + the data."""
+    """``std_msgs/Float64MultiArray`` of one layout: a constant prefix + the data."""
 
-    def __init__(self, layout: Layout, length: int):
+    def __init__(self, layout: Layout):
+        length = math.prod(size for _, size, _ in layout)
         buf = _Buffer()
         buf.count(len(layout))                          # layout.dim
         for label, size, stride in layout:
@@ -92,6 +95,16 @@ class ArrayEncoder:
         if flat.size != self.length:
             raise ValueError(f'{flat.size} values for a layout of {self.length}')
         return self.prefix + flat.tobytes()
+
+
+@functools.lru_cache(maxsize=64)
+def _encoder(layout: Tuple[Tuple[str, int, int], ...]) -> ArrayEncoder:
+    return ArrayEncoder(list(layout))
+
+
+def array_cdr(values: np.ndarray, layout: Layout) -> bytes:
+    """Return the bytes of a Float64MultiArray (one encoder per layout, kept)."""
+    return _encoder(tuple(layout)).encode(values)
 
 
 def diagnostics_cdr(statuses: Sequence[Status], stamp_ns: int, frame_id: str) -> bytes:

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from tdirb_ros.bag_replay import TYPESTORE
-from tdirb_ros.cdr import ArrayEncoder, diagnostics_cdr
+from tdirb_ros.cdr import array_cdr, ArrayEncoder, diagnostics_cdr
 from tdirb_ros.core import BearingModel, load_config, LoadCase
 from tdirb_ros.health import Status
 from tdirb_ros.outputs import (array_message, diagnostics_message, LIFE_SUMMARY, life_summary,
@@ -56,13 +56,12 @@ def test_arrays_equal_the_rosbags_bytes(result):
         label = 'x' * n
         cases.append((rng.normal(size=n), [(label, n, n)]))
     for values, lay in cases:
-        size = int(np.prod([s for _, s, _ in lay]))
-        assert ArrayEncoder(lay, size).encode(values) == _rosbags_array(values, lay)
+        assert array_cdr(values, lay) == _rosbags_array(values, lay)
 
 
 def test_array_of_the_wrong_length_is_refused():
     with pytest.raises(ValueError, match='3 values for a layout of 4'):
-        ArrayEncoder([('quantity', 4, 4)], 4).encode(np.zeros(3))
+        ArrayEncoder([('quantity', 4, 4)]).encode(np.zeros(3))
 
 
 def test_diagnostics_equal_the_rosbags_bytes():
@@ -95,4 +94,4 @@ def test_one_row_scalars_keep_the_two_row_layout():
     values, layout = scalars(model.solve(LoadCase((5e3, 0.0, 0.0, 0.0, 0.0))))
     assert values.size == layout[0][1] == len(SCALARS)
     assert np.isnan(values[len(ROW_SCALARS):2 * len(ROW_SCALARS)]).all()
-    assert ArrayEncoder(layout, values.size).encode(values) == _rosbags_array(values, layout)
+    assert array_cdr(values, layout) == _rosbags_array(values, layout)
