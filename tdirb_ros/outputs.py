@@ -28,6 +28,7 @@ from typing import Any, Callable, Dict, List, NamedTuple, Sequence, Tuple
 import numpy as np
 
 from .core import SolveResult
+from .core.bearing_types import MOST_ROWS
 from .health import Status
 
 # Output topics (relative names; the node and the replay put them under a namespace).
@@ -39,7 +40,7 @@ SLICE_TOPICS = ('slice_loads/inner', 'slice_loads/outer')
 SCALARS_TOPIC = 'bearing_monitor/scalars'
 ROW_SCALARS = ('max_load_n', 'max_load_azimuth_rad', 'max_pressure_pa', 'non_contact_arc_rad',
                'max_flange_load_n')
-SCALARS = tuple(f'row{k}_{name}' for k in (1, 2) for name in ROW_SCALARS) + (
+SCALARS = tuple(f'row{k}_{name}' for k in range(1, MOST_ROWS + 1) for name in ROW_SCALARS) + (
     'converged', 'iterations', 'evaluations', 'residual', 'solve_time_s',
     'L10r_Mrev', 'S0', 'damage_rate_per_h', 'damage')
 DIAGNOSTICS_TOPIC = '/diagnostics'
@@ -98,7 +99,7 @@ def scalars(result: SolveResult, life=None, damage: float = 0.0) -> Tuple[np.nda
         values += [row.max_load, row.max_load_azimuth, row.max_pressure, row.non_contact_arc,
                    row.max_flange_load]
     # A one-row bearing keeps the layout: its row 2 is NaN (as its table columns are empty).
-    values += [np.nan] * (2 - len(result.rows)) * len(ROW_SCALARS)
+    values += [np.nan] * (MOST_ROWS - len(result.rows)) * len(ROW_SCALARS)
     values += [float(result.converged), result.iterations, result.evaluations,
                result.residual, result.solve_time]
     values += [life.L10r_Mrev, life.S0, life.damage_rate_per_h] if life is not None \

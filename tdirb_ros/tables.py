@@ -31,6 +31,7 @@ from typing import Iterator, Optional
 
 from .atomic import atomic_path
 from .core import BearingModel, InputError, LoadCase, SolveResult
+from .core.bearing_types import MOST_ROWS
 from .core.checks import number_problem
 from .core.life import LifeModel, LifeResult
 
@@ -48,10 +49,11 @@ DISPLACEMENT_COLUMNS = ('x_m', 'y_m', 'z_m', 'tilt_x_rad', 'tilt_y_rad')
 LOAD_COLUMNS = ('fx_n', 'fy_n', 'fz_n', 'mx_nm', 'my_nm')
 ROW_COLUMNS = ('max_load_n', 'max_load_azimuth_rad', 'max_flange_load_n', 'max_pressure_pa',
                'loaded_rollers', 'non_contact_arc_rad')
+# Every row's columns, for every bearing type (a one-row bearing leaves row 2 empty).
+EVERY_ROW_COLUMNS = tuple(f'row{k}_{c}' for k in range(1, MOST_ROWS + 1) for c in ROW_COLUMNS)
 SUMMARY_COLUMNS = (
     ('case', 'stamp', 'converged', 'status', 'iterations', 'evaluations', 'residual')
-    + DISPLACEMENT_COLUMNS + LOAD_COLUMNS + tuple(f'row{k}_{c}' for k in (1, 2)
-                                                  for c in ROW_COLUMNS) + ('error',))
+    + DISPLACEMENT_COLUMNS + LOAD_COLUMNS + EVERY_ROW_COLUMNS + ('error',))
 
 
 class _Case:
@@ -171,7 +173,7 @@ def _row_values(result: SolveResult) -> dict:
 STREAM_COLUMNS = (
     ('stamp_s', 'time_utc', 'namespace', 'frame_id') + LOAD_COLUMNS
     + ('tilt_source', 'tilt_x_rad', 'tilt_y_rad', 'converged', 'status', 'level')
-    + tuple(f'row{k}_{c}' for k in (1, 2) for c in ROW_COLUMNS) + LIFE_COLUMNS
+    + EVERY_ROW_COLUMNS + LIFE_COLUMNS
     + ('damage_cumulative', 'error'))
 
 

@@ -40,6 +40,8 @@ TAPERED = ('tdirb', 'trb', 'trb_pair')
 # The rows each type may have, the first its default (a double-row CRB: rows at
 # +-row_offset_m).
 ROWS = {'tdirb': (2,), 'trb': (1,), 'trb_pair': (2,), 'crb': (1, 2)}
+# Output layouts and tables keep this many rows for every type (a missing row 2 is empty).
+MOST_ROWS = max(max(counts) for counts in ROWS.values())
 # Keys that only some bearing types read: any other type refuses them when they are given.
 RIB_KEYS = ('flange_contact_height_m', 'roller_end_radius_m', 'flange_contact_constant',
             'flange_gap_m')
