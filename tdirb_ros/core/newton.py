@@ -133,11 +133,16 @@ def scales(rollers: RollerSolver, loads, free) -> Scales:
     1e-8 F_ref (at least 1e-5 N) and those below 10 times that are accepted as they are.
     """
     g = rollers.geometry
-    fx, fy, fz, mx, my = loads.tolist()
-    f_ref = max(math.sqrt(fx * fx + fy * fy + fz * fz), math.hypot(mx, my) / g.r_c, 1000.0)
+    f_ref = max(load_measure(loads, g.r_c), 1000.0)
     scale = np.array([f_ref] * 3 + [f_ref * g.r_c] * 2)
     tol_r = max(1e-8 * f_ref, 1e-5)
     return Scales(f_ref, scale, np.where(free, 1.0 / scale, 0.0), tol_r, 10.0 * tol_r)
+
+
+def load_measure(loads, r_c: float) -> float:
+    """Return how heavily ``loads`` (core units) load a bearing: the larger of |F|, |M| / r_C."""
+    fx, fy, fz, mx, my = loads.tolist()
+    return max(math.sqrt(fx * fx + fy * fy + fz * fz), math.hypot(mx, my) / r_c)
 
 
 def cold_start(rollers: RollerSolver, loads, free, prescribed, take_up_play=True):

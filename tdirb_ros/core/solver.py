@@ -45,8 +45,8 @@ from .geometry import build_geometry
 from .linalg import solve_batched
 from .loadcase import InputError, LoadCase, SolverOptions
 from .newton import (cold_start, continuation, fast_newton, FAST_ROLLER_REACH, joint_step,
-                     nested_newton, PERSISTENT_FREEZE_BELOW, RING_STEP_LIMITS, scales,
-                     stiffless_dof)
+                     load_measure, nested_newton, PERSISTENT_FREEZE_BELOW, RING_STEP_LIMITS,
+                     scales, stiffless_dof)
 from .results import build_result, SolveResult, SolveState, SolveStatus, WarmCache
 from .rollers import clip_to_ring, RollerSolver
 from .units import DISPLACEMENT_TO_INTERNAL, LOAD_TO_INTERNAL
@@ -221,8 +221,7 @@ class BearingModel:
             cold = cold_start(self.rollers, loads, free, prescribed) if previous is not None \
                 else (delta, w)
         nearest = None
-        measure = 0.0 if settled() else max(float(np.linalg.norm(loads[:3])),
-                                            float(np.linalg.norm(loads[3:])) / self.geometry.r_c)
+        measure = 0.0 if settled() else load_measure(loads, self.geometry.r_c)
         if 0.0 < measure < LIGHT_START_LOAD:
             # 2. A light load: solved at a heavier one first, then lowered.
             lowered = self._lowered_load(loads, free, prescribed, delta, opts, t0, log,
@@ -232,7 +231,7 @@ class BearingModel:
         if self.geometry.clearance > 0.0 and not settled():
             # 2b. A bearing with play: with its tilts held from the play-closing cold start,
             # briefly; else solved without play, then the play opened.
-            if not settled() and not free[3:].any():
+            if not free[3:].any():
                 # Tilts held: the cold start that takes up the play lands most cases in a few
                 # iterations (free tilts let the ring rock in its play: those do not).
                 brief = dataclasses.replace(opts, max_iterations=DIRECT_PLAY_ITERATIONS)
@@ -373,7 +372,7 @@ class BearingModel:
 
     def _lowered_load(self, loads, free, prescribed, target, opts, t0, log, factor):
         """
-        Solve a light load from ``factor`` times the load, lowered.
+        Solve a light load from ``factor`` times the load (the start), lowered.
 
         Under a light load few rollers touch, barely (with play the ring floats in it), and
         the cold strategies creep. At LIGHT_START_LOAD (or, failing that, HEAVIER_START times
@@ -388,21 +387,21 @@ class BearingModel:
             f_ref = scales(self.rollers, loads * scale, free).f_ref
             return self.contact.mobilised_friction(self.contact.light_load_mobilisation(f_ref))
 
-        for factor in (factor, HEAVIER_START * factor):
-            with own_friction(factor):
+        for start in (factor, HEAVIER_START * factor):
+            with own_friction(start):
                 if self.geometry.clearance > 0.0:
-                    out, _ = self._open_play(loads * factor, free, prescribed, target, opts,
+                    out, _ = self._open_play(loads * start, free, prescribed, target, opts,
                                              t0, log)
                 else:
-                    out, _ = self._cold_handoff(loads * factor, free, *cold_start(
-                        self.rollers, loads * factor, free, prescribed), opts, t0)
+                    out, _ = self._cold_handoff(loads * start, free, *cold_start(
+                        self.rollers, loads * start, free, prescribed), opts, t0)
                     log.count(out)
                     out = out if out.status.converged else None
             if out is not None:
                 break
         if out is None:
             return None
-        decades = math.log10(factor)
+        decades = math.log10(start)
 
         def lower(prev, _, to):
             scale = 10.0 ** (decades - to) if to < decades else 1.0
