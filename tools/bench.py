@@ -243,12 +243,12 @@ def _fleet_section():
              '|---|---|---|---|']
     steal = StealMeter()
     with tempfile.TemporaryDirectory() as tmp:
-        walls = {}
+        walls, bag_sets = {}, {}
         # 2 x 2 bags of 1 000 and of 10 000 wrenches (as many misalignments), case (a)-type.
         for wrenches in (1_000, 10_000):
             samples = paper_axial_sweep(seconds_per_step=2 * wrenches / 20.0 / 22)
-            bags = [Path(tmp) / str(wrenches) / f'wt0{t}' / f'wt0{t}_part{k}'
-                    for t in (1, 2) for k in (1, 2)]
+            bags = bag_sets[wrenches] = [Path(tmp) / str(wrenches) / f'wt0{t}' / f'wt0{t}_part{k}'
+                                         for t in (1, 2) for k in (1, 2)]
             for k, bag in enumerate(bags):
                 half = len(samples) // 2
                 write_bag(bag, samples[:half] if k % 2 == 0 else samples[half:])
@@ -263,8 +263,7 @@ def _fleet_section():
                              f'{walls[wrenches, workers]:.1f} | '
                              f'{walls[wrenches, 1] / walls[wrenches, workers]:.2f} |')
                 print(lines[-1], file=sys.stderr)
-            if wrenches == 1_000:
-                small = bags
+        small = bag_sets[1_000]
         dask = _dask_wall(small, Path(tmp) / 'out_dask')
         if dask is not None:
             lines.append(f'| Dask LocalCluster, 2 workers | {len(small)} x 1,000 wrenches | '

@@ -285,7 +285,8 @@ class RollerSolver:
         w_best, ev_best, f_best = w0, ev0, f0
         side = np.zeros(idx.size)
         for _ in range(TILT_SEARCH_STEPS):
-            # Illinois false position: the bracket shrinks from both sides.
+            # Illinois false position: the end kept twice in a row has its value halved, so
+            # the bracket shrinks from both sides.
             tilt = np.where(found, (lo * f_hi - hi * f_lo) / np.where(f_hi != f_lo, f_hi - f_lo,
                                                                       1.0), lo)
             w_t, ev_t, f_t = moment(tilt, np.where(found[:, None], w_lo, w0))
@@ -295,7 +296,6 @@ class RollerSolver:
             ev_best.take(np.nonzero(better)[0], ev_t.subset(better))
             if (np.abs(f_best[found]) <= moment_tol).all():
                 break
-            # Illinois false position: the end kept twice in a row has its value halved.
             to_hi = found & (np.sign(f_t) == np.sign(f_hi))
             to_lo = found & ~to_hi
             hi, f_hi = np.where(to_hi, tilt, hi), np.where(to_hi, f_t, f_hi)
