@@ -378,10 +378,12 @@ class BearingModel:
         the cold strategies creep. At LIGHT_START_LOAD (or, failing that, HEAVIER_START times
         it) the case is robust; from its solution the load goes down in steps of up to a
         decade (halved when one fails), each a warm fast solve with the friction mobilisation
-        of its own load; without play a step the fast path cannot take gets a brief nested
-        Newton from the same start before it is halved (with play that run creeps: measured
-        7 -> 27 failures in 40 light cases at 10 um). Returns the attempt at the load itself,
-        or None.
+        of its own load. Without play a step the fast path cannot take gets, before it is
+        halved, a rough nested run from the same start and the fast path from where that ends
+        (a full nested run there took seconds of roller work); a start already within the
+        rough tolerance gets a brief nested Newton instead. (With play those runs creep:
+        measured 7 -> 27 failures in 40 light cases at 10 um.) Returns the attempt at the load
+        itself, or None.
         """
         def own_friction(scale):        # each load with its own friction mobilisation
             f_ref = scales(self.rollers, loads * scale, free).f_ref
@@ -411,6 +413,13 @@ class BearingModel:
                 if out.status.converged or self.geometry.clearance > 0.0:
                     return out
                 log.count(out)
+                rough = self._rough(loads * scale, free, prev.delta, prev.w, brief, t0)
+                if not rough.status.converged:      # (a nested run from here would creep)
+                    return rough
+                log.count(rough)
+                if rough.iterations:
+                    return fast_newton(self.rollers, loads * scale, free, rough.delta, rough.w,
+                                       target, opts, rough.evaluation)
                 return nested_newton(self.rollers, loads * scale, free, prev.delta, prev.w,
                                      brief, t0, PERSISTENT_FREEZE_BELOW)
 
