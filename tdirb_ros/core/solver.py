@@ -58,6 +58,11 @@ CONTINUATION_PARTS = 2
 # the rollers at the end), then hands over to the fast path: the nested Newton's own endgame
 # is where edge rollers crawl.
 COLD_HANDOFF = 1e-2
+# With play the hand-off comes earlier (the play moves the solution further than the rest of
+# the way): for the start without play and for the whole play at once (200 cold solves per
+# cell, 10/50/100/200 um: free-tilt medians 20/25/29/36 -> 18/21/25/32 evaluations;
+# 0.5 gave the same, 1 more).
+PLAY_HANDOFF = 0.2
 # The whole play at once gets this many nested iterations before the play is opened in steps
 # (10 and 20 tried: the same medians, 10 the shorter tails).
 DIRECT_PLAY_ITERATIONS = 10
@@ -235,7 +240,8 @@ class BearingModel:
                 # Tilts held: the cold start that takes up the play lands most cases in a few
                 # iterations (free tilts let the ring rock in its play: those do not).
                 brief = dataclasses.replace(opts, max_iterations=DIRECT_PLAY_ITERATIONS)
-                out = log.add(self._cold_handoff(loads, free, *cold, brief, t0)[0])
+                out = log.add(self._cold_handoff(loads, free, *cold, brief, t0,
+                                                 PLAY_HANDOFF)[0])
             if not settled():
                 opened, nearest = self._open_play(loads, free, prescribed, delta, opts, t0, log)
                 if opened is not None:
@@ -327,14 +333,15 @@ class BearingModel:
             opts, prev.evaluation), log, opts, t0)
         return out if share == 1.0 else None
 
-    def _open_play(self, loads, free, prescribed, target, opts, t0, log):
+    def _open_play(self, loads, free, prescribed, target, opts, t0, log,
+                   handoff=PLAY_HANDOFF):
         """
         Solve a bearing with play by solving it without, then opening the play in steps.
 
         Without play every loaded roller touches from the start and the cold solve is robust;
-        it runs to COLD_HANDOFF only (the play moves the solution further than the rest of
+        it runs to ``handoff`` only (the play moves the solution further than the rest of
         the way). From there the whole play is tried at once (the first-order prediction,
-        then a brief cold hand-off); else it is opened in steps, each a brief cold hand-off
+        then a brief cold hand-off to ``handoff``); else it is opened in steps, each a brief cold hand-off
         from the prediction of the one before, halved when it fails. Returns (the attempt at
         the full clearance or None, and when that is None the prediction at full clearance
         from the widest play solved).
@@ -343,7 +350,8 @@ class BearingModel:
         with self.contact.clearance(0.0):
             # Rough only: the play changes the solution far more than the rest of the way.
             out = self._rough(loads, free, *cold_start(self.rollers, loads, free, prescribed,
-                                                       take_up_play=False), opts, t0)
+                                                       take_up_play=False), opts, t0,
+                              handoff)
             rough_failed = not out.status.converged
             log.count(out)
             if rough_failed and free[3:].any():            # as strategy 3b, without play
@@ -355,7 +363,7 @@ class BearingModel:
         # hand-off from there, briefly (it lands most cases in a few iterations); else steps.
         delta, w = self._play_predictor(out, loads, free, play)
         brief = dataclasses.replace(opts, max_iterations=DIRECT_PLAY_ITERATIONS)
-        direct, _ = self._cold_handoff(loads, free, delta, w, brief, t0)
+        direct, _ = self._cold_handoff(loads, free, delta, w, brief, t0, handoff)
         log.count(direct)
         if direct.status.converged:
             return direct, None
@@ -392,8 +400,10 @@ class BearingModel:
         for start in (factor, HEAVIER_START * factor):
             with own_friction(start):
                 if self.geometry.clearance > 0.0:
+                    # (the start of a lowering hands over later: with PLAY_HANDOFF a
+                    # moment of 1 kN m at 100 um took 305 evaluations instead of 111)
                     out, _ = self._open_play(loads * start, free, prescribed, target, opts,
-                                             t0, log)
+                                             t0, log, COLD_HANDOFF)
                 else:
                     out, _ = self._cold_handoff(loads * start, free, *cold_start(
                         self.rollers, loads * start, free, prescribed), opts, t0)
@@ -438,14 +448,14 @@ class BearingModel:
         return out.delta + step, out.w + clip_to_ring(du, d_w, FAST_ROLLER_REACH,
                                                       0.5 * self.geometry.l_we)
 
-    def _cold_handoff(self, loads, free, delta, w, opts, t0):
+    def _cold_handoff(self, loads, free, delta, w, opts, t0, handoff=COLD_HANDOFF):
         """
-        Nested Newton from a cold start to COLD_HANDOFF, then the fast path from there.
+        Nested Newton from a cold start to ``handoff``, then the fast path from there.
 
         Returns (the attempt, whether the nested part itself failed: then a nested run from
         the same start would repeat it).
         """
-        rough = self._rough(loads, free, delta, w, opts, t0)
+        rough = self._rough(loads, free, delta, w, opts, t0, handoff)
         if not rough.status.converged:
             return rough, True
         out = fast_newton(self.rollers, loads, free, rough.delta, rough.w, delta, opts,
@@ -454,11 +464,11 @@ class BearingModel:
                             roller_iterations=out.roller_iterations
                             + rough.roller_iterations), False
 
-    def _rough(self, loads, free, delta, w, opts, t0):
-        """Nested Newton from ``(delta, w)`` to the ring residual COLD_HANDOFF only."""
+    def _rough(self, loads, free, delta, w, opts, t0, handoff=COLD_HANDOFF):
+        """Nested Newton from ``(delta, w)`` to the ring residual ``handoff`` only."""
         return nested_newton(self.rollers, loads, free, delta, w, SolverOptions(
-            max_iterations=opts.max_iterations, tolerance=COLD_HANDOFF,
-            stall_tolerance=COLD_HANDOFF, max_roller_iterations=opts.max_roller_iterations,
+            max_iterations=opts.max_iterations, tolerance=handoff,
+            stall_tolerance=handoff, max_roller_iterations=opts.max_roller_iterations,
             max_time_s=opts.max_time_s), t0, PERSISTENT_FREEZE_BELOW, rough=True)
 
     def ring_residual(self, delta_si: Sequence[float], loads_si: Sequence[float] = (0,) * 5,
