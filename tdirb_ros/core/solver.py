@@ -341,10 +341,10 @@ class BearingModel:
         Without play every loaded roller touches from the start and the cold solve is robust;
         it runs to ``handoff`` only (the play moves the solution further than the rest of
         the way). From there the whole play is tried at once (the first-order prediction,
-        then a brief cold hand-off to ``handoff``); else it is opened in steps, each a brief cold hand-off
-        from the prediction of the one before, halved when it fails. Returns (the attempt at
-        the full clearance or None, and when that is None the prediction at full clearance
-        from the widest play solved).
+        then a brief cold hand-off to ``handoff``); else it is opened in steps, each a brief
+        cold hand-off from the prediction of the one before, halved when it fails. Returns
+        (the attempt at the full clearance or None, and when that is None the prediction at
+        full clearance from the widest play solved).
         """
         play = self.geometry.clearance
         with self.contact.clearance(0.0):
