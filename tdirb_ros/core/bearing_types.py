@@ -18,15 +18,18 @@ The bearing types and what each allows: its keys, its defaults, the geometry it 
 :class:`.config.BearingConfig` declares every key once; this module says which keys a
 bearing type reads and starts from, derives the Table-1 diameters of the catalogue front end
 and the crown table, and refuses a bearing that cannot exist (docs/model.md, Bearing types and
-Geometry). Every function takes a config (duck-typed: its fields) and raises
-:class:`ConfigError`.
+Geometry). Every function on a bearing takes a config (duck-typed: its fields) and raises
+:class:`ConfigError`; :func:`case_problem` and :func:`implied_case` say what a type does with a
+load case.
 """
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Dict
+from typing import Any, Dict, Optional
+
+from .loadcase import LoadCase
 
 
 class ConfigError(ValueError):
@@ -227,3 +230,54 @@ def _check_geometry(c) -> None:
                           f'the roller large-end radius {c.roller_large_diameter_m / 2:g} m')
     if c.roller_end_radius_m is not None and c.roller_end_radius_m <= c.flange_contact_height_m:
         raise ConfigError('roller_end_radius_m must exceed flange_contact_height_m')
+
+
+def case_problem(bearing_type: str, n_rows: int, alpha_o: float,
+                 case: LoadCase) -> Optional[str]:
+    """
+    Return why a bearing cannot take ``case`` (a free DOF without stiffness), or None.
+
+    Two rows carry all five DOFs. A single tapered row (outer contact angle ``alpha_o``, rad)
+    is no tilt support on its own (the shaft's other bearing sets its tilts: they must be
+    prescribed), and its axial DOF has stiffness only under an axial load that presses the
+    row together (+Fz).
+    """
+    free = case.free
+    if bearing_type == 'crb':
+        if free[2] and case.loads[2] != 0.0:
+            return (f'a cylindrical roller bearing without rib carries no axial load: Fz '
+                    f'= {case.loads[2]:g} N must be 0 (NJ/NUP rib contact is not '
+                    'modelled); its z is held at 0 unless prescribed')
+        return None
+    if n_rows == 2:
+        return None
+    if free[3] or free[4]:
+        return ('a single tapered row (bearing_type trb) is no tilt support on its own: '
+                "prescribe tilt_x and tilt_y (the shaft's other bearing sets them)")
+    if free[2] and case.loads[2] <= 0.0:
+        return (f'a single tapered row carries axial load towards +z only: Fz = '
+                f'{case.loads[2]:g} N would lift it off; load it with Fz > 0 or '
+                'prescribe z')
+    # Each roller hands its load to the cup along the cup's contact angle, so however the
+    # load is shared Fz >= Fr tan(alpha_o) (exact without friction).
+    radial = math.hypot(*case.loads[:2])
+    least = radial * math.tan(alpha_o)
+    if free[2] and free[0] and free[1] and case.loads[2] < least:
+        return (f'a single tapered row under a radial load of {radial:g} N needs Fz >= '
+                f'Fr tan(alpha_o) = {least:g} N (its rollers push along the cup angle), '
+                f'not {case.loads[2]:g} N: no equilibrium; prescribe z for a reaction')
+    return None
+
+
+def implied_case(bearing_type: str, case: LoadCase) -> LoadCase:
+    """
+    Return ``case`` with what the bearing type implies: a CRB's z held at 0 if free.
+
+    Without rib, no roller resists an axial motion of the ring (Fz = 0 is checked by
+    :func:`case_problem`).
+    """
+    if bearing_type == 'crb' and case.prescribed[2] is None:
+        prescribed = list(case.prescribed)
+        prescribed[2] = 0.0
+        return LoadCase(case.loads, tuple(prescribed))
+    return case

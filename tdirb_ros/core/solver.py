@@ -39,6 +39,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .attempts import AttemptLog, in_steps
+from .bearing_types import case_problem, implied_case
 from .config import BearingConfig
 from .contact import ContactModel
 from .geometry import build_geometry
@@ -127,63 +128,17 @@ class BearingModel:
             Always returned; ``converged`` and ``status`` tell whether it is an equilibrium.
 
         """
-        problem = self.case_problem(case)
+        problem = case_problem(self.config.bearing_type, self.geometry.n_rows,
+                               self.geometry.alpha_o, case)
         if problem:
             raise InputError(problem)
-        case = self.implied(case)
+        case = implied_case(self.config.bearing_type, case)
         opts = options if options is not None else SolverOptions()
         t0 = time.perf_counter()
         loads = np.array(case.loads) * LOAD_TO_INTERNAL
         q_m = self.contact.light_load_mobilisation(scales(self.rollers, loads, case.free).f_ref)
         with self.contact.mobilised_friction(q_m):
             return self._solve(case, start, opts, t0, loads, q_m)
-
-    def case_problem(self, case: LoadCase) -> Optional[str]:
-        """
-        Return why this bearing cannot take ``case`` (a free DOF without stiffness), or None.
-
-        Two rows carry all five DOFs. A single tapered row is no tilt support on its own (the
-        shaft's other bearing sets its tilts: they must be prescribed), and its axial DOF has
-        stiffness only under an axial load that presses the row together (+Fz).
-        """
-        free = case.free
-        if self.config.bearing_type == 'crb':
-            if free[2] and case.loads[2] != 0.0:
-                return (f'a cylindrical roller bearing without rib carries no axial load: Fz '
-                        f'= {case.loads[2]:g} N must be 0 (NJ/NUP rib contact is not '
-                        'modelled); its z is held at 0 unless prescribed')
-            return None
-        if self.geometry.n_rows == 2:
-            return None
-        if free[3] or free[4]:
-            return ('a single tapered row (bearing_type trb) is no tilt support on its own: '
-                    "prescribe tilt_x and tilt_y (the shaft's other bearing sets them)")
-        if free[2] and case.loads[2] <= 0.0:
-            return (f'a single tapered row carries axial load towards +z only: Fz = '
-                    f'{case.loads[2]:g} N would lift it off; load it with Fz > 0 or '
-                    'prescribe z')
-        # Each roller hands its load to the cup along the cup's contact angle, so however
-        # the load is shared Fz >= Fr tan(alpha_o) (exact without friction).
-        radial = math.hypot(*case.loads[:2])
-        least = radial * math.tan(self.geometry.alpha_o)
-        if free[2] and free[0] and free[1] and case.loads[2] < least:
-            return (f'a single tapered row under a radial load of {radial:g} N needs Fz >= '
-                    f'Fr tan(alpha_o) = {least:g} N (its rollers push along the cup angle), '
-                    f'not {case.loads[2]:g} N: no equilibrium; prescribe z for a reaction')
-        return None
-
-    def implied(self, case: LoadCase) -> LoadCase:
-        """
-        Return ``case`` with what the bearing type implies: a CRB's z held at 0 if free.
-
-        Without rib, no roller resists an axial motion of the ring (Fz = 0 is checked by
-        :meth:`case_problem`).
-        """
-        if self.config.bearing_type == 'crb' and case.prescribed[2] is None:
-            prescribed = list(case.prescribed)
-            prescribed[2] = 0.0
-            return LoadCase(case.loads, tuple(prescribed))
-        return case
 
     def _solve(self, case, start, opts, t0, loads, q_m) -> SolveResult:
         """Run the strategies of :meth:`solve` (the friction mobilisation ``q_m`` is set)."""
