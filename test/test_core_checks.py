@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Analytic limits and consistency checks C1-C10 of docs/testing.md.
+Analytic limits and consistency checks C1-C11 of docs/testing.md.
 
 Each tolerance is the one docs/testing.md gives for the check unless stated otherwise.
 """
@@ -242,3 +242,58 @@ def test_pressure_output_matches_slice_loads(case_a_results, paper_model):
     np.testing.assert_allclose(r.pressure_outer[0, 0], expected, rtol=1e-12)
     assert r.max_pressure[0, 0] == pytest.approx(max(r.pressure_inner[0, 0].max(),
                                                      r.pressure_outer[0, 0].max()))
+
+
+RIGID_LIMIT_CASES = [
+    LoadCase.from_components(fz=5.0, tilt_x=0.0, tilt_y=0.0),            # the axial stop
+    LoadCase.from_components(fx=3.0, fz=1.3, tilt_x=0.0, tilt_y=0.0),     # Fz/Fr > tan(alpha)
+    LoadCase.from_components(fx=10.0, fz=0.5, tilt_x=0.0, tilt_y=0.0),    # the radial stop
+    LoadCase((6.27, -1.28, 4.94, -1.357, 0.0205)),                        # free tilts
+    LoadCase((2.82, -1.97, 1.46, 0.726, -0.424)),
+]
+
+
+def _most_work(model, case):
+    """
+    Largest work F.delta of a ring motion [J] that keeps every raceway slice clear (an LP).
+
+    A roller in its rest pose sits midway between its raceways, so its slice approaches are
+    affine in the ring motion: the ring motions that keep every slice clear form a polytope,
+    and a rigid bearing under the load F goes to where it does the most work.
+    """
+    from scipy.optimize import linprog
+    cm, rollers = model.contact, model.rollers
+    free = case.free
+
+    def approaches(delta_si):          # m, rad -> the slice approaches [mm], all rollers
+        u = cm.u(np.asarray(delta_si) * np.array([1e3, 1e3, 1e3, 1.0, 1.0]))
+        w = rollers.rest_pose(u)
+        return cm.approaches(cm.rollers, u - w, w)[0].reshape(-1)
+
+    base = np.array([0.0 if p is None else p for p in case.prescribed])
+    b = approaches(base)
+    idx = np.flatnonzero(free)
+    a = np.stack([approaches(base + np.eye(5)[k]) - b for k in idx], axis=1)
+    loads = np.array(case.loads)
+    res = linprog(-loads[idx], A_ub=a, b_ub=-b, bounds=[(None, None)] * idx.size,
+                  method='highs')
+    assert res.status == 0, res.message
+    return float(loads[~free] @ base[~free]) - res.fun
+
+
+@pytest.mark.parametrize('case', RIGID_LIMIT_CASES, ids=range(len(RIGID_LIMIT_CASES)))
+def test_c11_light_loads_with_play_reach_the_rigid_limit(case):
+    # Without friction a load of a few newtons deflects one contact by < 0.2 um (12 N on one
+    # slice: 0.13 um), so in 100 um of play the elastic ring does a little more work than the
+    # rigid one (per newton of load, a length): with the tilts held at most 0.2 um more; free,
+    # the ring rocks on a few rollers (a tilt stiffness 1e-6-1e-4 of the stiffest mode) and
+    # 1 um (1 % of the play) is allowed. The most-work position itself need not be unique (a
+    # face of the polytope normal to the load), the work is.
+    model = _model(raceway_clearance_m=100e-6, friction_coefficient=0.0)
+    r = model.solve(case)
+    assert r.converged, r.status
+    loads = np.array(case.loads)
+    per_newton = max(np.linalg.norm(loads[:3]), np.linalg.norm(loads[3:]) / model.geometry.r_c
+                     * 1e3)
+    more = (float(loads @ r.displacement) - _most_work(model, case)) / per_newton
+    assert 0.0 <= more <= (1e-6 if case.free[3:].any() else 0.2e-6)
