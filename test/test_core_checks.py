@@ -23,6 +23,7 @@ import math
 from conftest import case_a, case_b
 import numpy as np
 import pytest
+from scipy.optimize import linprog
 
 from tdirb_ros.core import BearingConfig, BearingModel, LoadCase
 from tdirb_ros.core.contact import hertz_pressure
@@ -261,7 +262,6 @@ def _most_work(model, case):
     affine in the ring motion: the ring motions that keep every slice clear form a polytope,
     and a rigid bearing under the load F goes to where it does the most work.
     """
-    from scipy.optimize import linprog
     cm, rollers = model.contact, model.rollers
     free = case.free
 
