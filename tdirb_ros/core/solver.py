@@ -60,9 +60,9 @@ CONTINUATION_PARTS = 2
 # is where edge rollers crawl.
 COLD_HANDOFF = 1e-2
 # With play the hand-off comes earlier (the play moves the solution further than the rest of
-# the way): for the start without play and for the whole play at once (200 cold solves per
-# cell, 10/50/100/200 um: free-tilt medians 20/25/29/36 -> 18/21/25/32 evaluations;
-# 0.5 gave the same, 1 more).
+# the way): from the start that takes up the play, from the start without play and after the
+# whole play at once (200 cold solves per cell, 10/50/100/200 um: free-tilt medians
+# 20/25/29/36 -> 18/21/25/32 evaluations; 0.5 gave the same, 1 more).
 PLAY_HANDOFF = 0.2
 # The whole play at once gets this many nested iterations before the play is opened in steps
 # (10 and 20 tried: the same medians, 10 the shorter tails).
