@@ -77,8 +77,11 @@ LIGHT_START_LOAD = 10e3
 # Where the start load itself defeats the cold strategies, this many times it is tried (200
 # light cases without play: 5 -> 3 over the 2 s bound; 4 tried: the same).
 HEAVIER_START = 2.0
-# Lowering that load: the smallest step still tried, in decades.
-MIN_DECADE_STEP = 1.0 / 16.0
+# Lowering that load: the smallest step still tried, in decades. Small: with play the
+# friction-held branch can be steep (the ring sliding ~100 um per 2.5 % of load; docs/model.md);
+# 1/16 -> 1/256 took light cases over the 2 s bound from 1 to 0 of 200 without play, from 6 to
+# 3 (10 um) and 41 to 37 (100 um) of 50 with it.
+MIN_DECADE_STEP = 1.0 / 256.0
 # Released tilts: the smallest share of the moment still tried in one step.
 MIN_MOMENT_STEP = 1.0 / 32.0
 # The predictor across a step of the clearance may move the ring this far (mm, rad): a play
