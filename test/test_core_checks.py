@@ -27,6 +27,8 @@ from scipy.optimize import linprog
 
 from tdirb_ros.core import BearingConfig, BearingModel, LoadCase
 from tdirb_ros.core.contact import hertz_pressure
+from tdirb_ros.core.newton import load_measure
+from tdirb_ros.core.units import DISPLACEMENT_TO_INTERNAL, LOAD_TO_INTERNAL
 
 # A rib this stiff deflects < 1e-8 mm under the loads below: "rigid" to 1e-7 of the ring motion.
 RIGID_RIB = {'flange_contact_constant': 1e20}        # N/m^1.5
@@ -266,7 +268,7 @@ def _most_work(model, case):
     free = case.free
 
     def approaches(delta_si):          # m, rad -> the slice approaches [mm], all rollers
-        u = cm.u(np.asarray(delta_si) * np.array([1e3, 1e3, 1e3, 1.0, 1.0]))
+        u = cm.u(np.asarray(delta_si) * DISPLACEMENT_TO_INTERNAL)
         w = rollers.rest_pose(u)
         return cm.approaches(cm.rollers, u - w, w)[0].reshape(-1)
 
@@ -293,7 +295,6 @@ def test_c11_light_loads_with_play_reach_the_rigid_limit(case):
     r = model.solve(case)
     assert r.converged, r.status
     loads = np.array(case.loads)
-    per_newton = max(np.linalg.norm(loads[:3]), np.linalg.norm(loads[3:]) / model.geometry.r_c
-                     * 1e3)
+    per_newton = load_measure(loads * LOAD_TO_INTERNAL, model.geometry.r_c)   # N
     more = (float(loads @ r.displacement) - _most_work(model, case)) / per_newton
     assert 0.0 <= more <= (1e-6 if case.free[3:].any() else 0.2e-6)
