@@ -20,7 +20,7 @@ import os
 from pathlib import Path
 import re
 
-from .bag_replay import OFFLINE_MAX_SOLVE_TIME
+from .bag_replay import OFFLINE_MAX_SOLVE_TIME, REPLAY_TOPICS
 from .core import SolverOptions
 from .core.config import PRESETS
 from .core.newton import FAST_ITERATIONS
@@ -142,13 +142,12 @@ def build_parser() -> argparse.ArgumentParser:
         'replay', help='solve every wrench of a rosbag2 file into an output bag',
         description='Read INPUT_BAG (mcap or sqlite3) with rosbags (no ROS needed), solve the '
                     'bearing for every wrench and write OUTPUT_BAG: the input topics unchanged '
-                    "plus the live node's outputs (roller_loads/inner|outer|flange, "
-                    'contact_pressure, /diagnostics). The output appears only when complete. '
+                    "plus the live node's outputs but the slice loads "
+                    f"({', '.join(REPLAY_TOPICS)}). The output appears only when complete. "
                     'With several INPUT_BAGs (or --workers, --scheduler), -o is a directory: '
-                    'one output '
-                    'per input, the bags of one input directory (one turbine) in start-time '
-                    'order with the damage handed on, turbines in parallel; a re-run skips '
-                    'bags whose outputs are complete.')
+                    'one output per input, the bags of one input directory (one turbine) in '
+                    'start-time order with the damage handed on, turbines in parallel; a re-run '
+                    'skips bags whose outputs are complete.')
     replay.add_argument('input', type=Path, nargs='+', metavar='INPUT_BAG')
     replay.add_argument('-o', '--output', type=Path, required=True,
                         metavar='OUTPUT_BAG|OUTDIR')

@@ -58,6 +58,8 @@ MISALIGNMENT_TYPE = 'geometry_msgs/msg/Vector3Stamped'
 ARRAY_TYPE = 'std_msgs/msg/Float64MultiArray'
 DIAGNOSTICS_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+# What a replay writes beside the input topics: all the node publishes but the slice loads.
+REPLAY_TOPICS = ARRAY_TOPICS + (SCALARS_TOPIC, LIFE_TOPIC, DIAGNOSTICS_TOPIC)
 INFINITE = QosTime(sec=0x7FFFFFFF, nsec=0xFFFFFFFF)   # rosbag2's "infinite" duration
 # The node's output QoS (reliable, keep last 10), recorded with the output connections.
 OUTPUT_QOS = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE,

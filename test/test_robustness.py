@@ -50,7 +50,7 @@ def test_seeded_sweep_of_one_tapered_row(name, overrides):
 
 def test_seeded_light_combined_loads_without_play():
     # 1 N - 10 kN in random directions with moments: from cold these took up to 1 350
-    # evaluations (3 of 40 over the 2 s bound); solved at 10 kN and lowered, at most 156.
+    # evaluations (3 of 40 over the 2 s bound); solved at 10 kN and lowered, at most 192.
     _check_sweep({}, light_cases(2 * CASES_PER_CELL))
 
 
