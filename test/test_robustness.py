@@ -97,6 +97,24 @@ def test_light_loads_with_play_converge_from_a_heavier_load(loads, play):
     assert outer_ring_imbalance(model, r) <= 1e-5 + FLOATING_ROLLERS_N / f_ref
 
 
+# Seeded combined light loads (light_cases(50)) at 100 um of play whose lowering from 10 kN
+# ends at a fold of its friction-held branch: all three ended at the 2 s bound before the
+# friction was raised from a frictionless solve (now 554, 650 and 827 evaluations).
+FOLDED_LIGHT_CASES = (18, 27, 24)
+
+
+def test_light_loads_with_play_past_a_fold_solved_by_raising_the_friction():
+    model = BearingModel(BearingConfig().with_overrides({'raceway_clearance_m': 100e-6}))
+    cases = light_cases(max(FOLDED_LIGHT_CASES) + 1)
+    for i in FOLDED_LIGHT_CASES:
+        r = model.solve(cases[i], options=SolverOptions(max_time_s=5.0))
+        assert r.converged, (i, r.status)
+        # Twice the most measured: the lowering's failed steps come first.
+        assert r.evaluations <= 1700, (i, r.evaluations)
+        f_ref = max(np.linalg.norm(cases[i].loads[:3]), 1e3)
+        assert outer_ring_imbalance(model, r) <= 1e-5 + FLOATING_ROLLERS_N / f_ref, i
+
+
 def test_zero_load_from_a_warm_start_is_the_unloaded_bearing(paper_model):
     # A warm chain down to zero once kept 29 rollers per row at ~89 N (a self-stressed state
     # of the friction law); a cold solve gives 0.

@@ -19,7 +19,8 @@ A solve tries strategies in order until one converges (docs/solver.md):
 
 1. warm starts only: the fast Newton (:func:`.newton.fast_newton`) from the previous
    solution; then the same in CONTINUATION_PARTS equal steps from the previous case;
-2. a light load (below LIGHT_START_LOAD): solved at that load, then lowered; a bearing with
+2. a light load (below LIGHT_START_LOAD): solved at that load, then lowered; with play,
+   where that fails, solved without raceway friction and the friction raised; a bearing with
    play: briefly from the cold start that takes up the play, else solved without play and
    the play opened;
 3. from cold (a cold start, or after the above failed): the nested Newton to a ring residual
@@ -82,6 +83,13 @@ HEAVIER_START = 2.0
 # 1/16 -> 1/256 took light cases over the 2 s bound from 1 to 0 of 200 without play, from 6 to
 # 3 (10 um) and 41 to 37 (100 um) of 50 with it.
 MIN_DECADE_STEP = 1.0 / 256.0
+# A light load with play below this share of the mobilisation load Q_m is solved without
+# raceway friction first: its rollers' friction is then at most 3 mu Q / Q_m of their load.
+FRICTIONLESS_SHARE = 0.1
+# The friction of a light load with play is raised from a mobilisation load this many decades
+# above its own (each roller's friction then under 3 mu Q / (10^3 Q_m) of its load: barely
+# off the frictionless state it starts from); 6 tried: the same folds, more steps.
+FRICTION_RAISE_DECADES = 3.0
 # Released tilts: the smallest share of the moment still tried in one step.
 MIN_MOMENT_STEP = 1.0 / 32.0
 # The predictor across a step of the clearance may move the ring this far (mm, rad): a play
@@ -105,6 +113,7 @@ class BearingModel:
         self.geometry = build_geometry(self.config)
         self.contact = ContactModel(self.geometry)
         self.rollers = RollerSolver(self.contact)
+        self._twin = None
 
     @property
     def evaluations(self) -> float:
@@ -185,12 +194,19 @@ class BearingModel:
                 else (delta, w)
         nearest = None
         measure = 0.0 if settled() else load_measure(loads, self.geometry.r_c)
-        if 0.0 < measure < LIGHT_START_LOAD:
+        light = 0.0 < measure < LIGHT_START_LOAD
+        if light:
             # 2. A light load: solved at a heavier one first, then lowered.
             lowered = self._lowered_load(loads, free, prescribed, delta, opts, t0, log,
                                          LIGHT_START_LOAD / measure)
             if lowered is not None:
                 out = log.add(lowered)
+        if light and self.geometry.clearance > 0.0 and q_m > 0.0 and not settled():
+            # 2a. With play, where the lowering ended at a fold of its branch: solved without
+            # raceway friction, then with it.
+            raised = self._friction_raised(case, loads, free, delta, q_m, opts, t0, log)
+            if raised is not None:
+                out = raised
         if self.geometry.clearance > 0.0 and not settled():
             # 2b. A bearing with play: with its tilts held from the play-closing cold start,
             # briefly; else solved without play, then the play opened.
@@ -335,6 +351,50 @@ class BearingModel:
         if opened == 1.0:
             return out, None
         return None, self._play_predictor(out, loads, free, (1.0 - opened) * play)
+
+    def _friction_raised(self, case, loads, free, target, q_m, opts, t0, log):
+        """
+        Solve a light load without raceway friction, then raise the friction to its own.
+
+        With play, light loads have several equilibria where the friction holds a few
+        rollers (docs/model.md), and the lowering from a heavier load often ends at a fold of
+        its branch. Without friction (solved by a twin model) the ring goes where its play
+        lets it; from there the friction comes in as the mobilisation load falls from
+        FRICTION_RAISE_DECADES above the case's ``q_m``, each step a warm fast solve, halved
+        when it fails (that branch can end at a fold too). Returns the converged attempt at
+        ``q_m`` (in ``log``), or None.
+        """
+        if self._twin is None:
+            self._twin = BearingModel(dataclasses.replace(self.config,
+                                                          friction_coefficient=0.0))
+        twin = self._twin
+        left = None if opts.max_time_s is None else opts.max_time_s - (time.perf_counter() - t0)
+        if left is not None and left <= 0.0:
+            return None
+        evaluated0 = twin.contact.evaluated_rollers
+        plain = twin.solve(case, options=dataclasses.replace(opts, max_time_s=left))
+        self.contact.evaluated_rollers += twin.contact.evaluated_rollers - evaluated0
+        log.spent += (plain.iterations, plain.roller_iterations)
+        if not plain.converged:
+            return None
+        out = fast_newton(self.rollers, loads, free, plain.state.delta, plain.state.w, target,
+                          opts)
+        if log.add(out).status.converged:
+            return out
+
+        def raised(prev, _, to):
+            with self.contact.mobilised_friction(q_m * 10.0 ** (FRICTION_RAISE_DECADES - to)):
+                return fast_newton(self.rollers, loads, free, prev.delta, prev.w, target, opts)
+
+        with self.contact.mobilised_friction(q_m * 10.0 ** FRICTION_RAISE_DECADES):
+            out = fast_newton(self.rollers, loads, free, plain.state.delta, plain.state.w,
+                              target, opts)
+        log.count(out)
+        if not out.status.converged:
+            return None
+        out, done = in_steps(out, FRICTION_RAISE_DECADES, MIN_DECADE_STEP, raised, log, opts,
+                             t0)
+        return log.add(out) if done == FRICTION_RAISE_DECADES else None
 
     def _lowered_load(self, loads, free, prescribed, target, opts, t0, log, factor):
         """
