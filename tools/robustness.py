@@ -73,11 +73,14 @@ CRB_CELLS: Tuple[Tuple[str, Dict], ...] = tuple(
 
 
 # Light combined loads (light_cases), every DOF free: without play, and with play, where
-# most of them do not converge yet (fewer cases: each failure costs the 2 s bound).
-LIGHT_CELLS: Tuple[Tuple[str, Dict, int], ...] = (
-    ('light loads 1 N-10 kN', {}, 1),
-    ('light loads, clearance 10 um', {'raceway_clearance_m': 10e-6}, 4),
-    ('light loads, clearance 100 um', {'raceway_clearance_m': 100e-6}, 4),
+# some of them do not converge yet (fewer cases: each failure costs the 2 s bound); the
+# frictionless TRB pair too (its light loads with play fail without any friction).
+LIGHT_CELLS: Tuple[Tuple[str, Dict, int, Optional[str]], ...] = (
+    ('light loads 1 N-10 kN', {}, 1, None),
+    ('light loads, clearance 10 um', {'raceway_clearance_m': 10e-6}, 4, None),
+    ('light loads, clearance 100 um', {'raceway_clearance_m': 100e-6}, 4, None),
+    ('light loads, trb_pair_example, clearance 50 um', {'raceway_clearance_m': 50e-6}, 4,
+     'trb_pair_example'),
 )
 
 
@@ -202,8 +205,8 @@ def table(n: int, out=sys.stderr) -> List[str]:
              for name, overrides in ONE_ROW_CELLS]
     runs += [(name, overrides, False, crb_cases(n), 'crb_n305_example')
              for name, overrides in CRB_CELLS]
-    runs += [(name, overrides, False, light_cases(max(1, n // fewer)), None)
-             for name, overrides, fewer in LIGHT_CELLS]
+    runs += [(name, overrides, False, light_cases(max(1, n // fewer)), preset)
+             for name, overrides, fewer, preset in LIGHT_CELLS]
     for name, overrides, prescribed, cases, preset in runs:
         stats = sweep(overrides, cases, preset=preset)
         ev, t = np.array(stats.evaluations), np.array(stats.times) * 1e3
