@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from tdirb_ros.core import BearingConfig, BearingModel, LoadCase
+from tdirb_ros.core import BearingConfig, BearingModel, load_config, LoadCase
 from tdirb_ros.core.contact import hertz_pressure
 from tdirb_ros.core.newton import load_measure
 from tdirb_ros.core.units import DISPLACEMENT_TO_INTERNAL, LOAD_TO_INTERNAL
@@ -182,6 +182,38 @@ def test_c6_tangent_symmetric_without_friction():
     k = _scaled(k, model.geometry.r_c)
     # check C6: 1e-6 (relative to the largest entry)
     assert np.max(np.abs(k - k.T)) <= 1e-6 * np.max(np.abs(k))
+
+
+def test_c6b_without_friction_the_forces_are_the_energys_gradient():
+    # The nested Newton's line search without friction asks ContactModel.energy to fall: that
+    # is only right if the ring force and every R_w are minus its gradient. A TRB pair state
+    # with 50 um of play, off equilibrium (ring and rollers moved at random), rib included.
+    model = BearingModel(load_config('trb_pair_example', {'raceway_clearance_m': 50e-6}))
+    assert model.geometry.mu == 0.0
+    r = model.solve(LoadCase.from_components(fx=5e3, fz=2e3, mx=300.0))
+    cm = model.contact
+    rng = np.random.default_rng(1)
+    delta = r.state.delta + rng.normal(size=5) * [1e-3, 1e-3, 1e-3, 1e-5, 1e-5]
+    w = r.state.w + rng.normal(size=r.state.w.shape) * [1e-3, 1e-3, 1e-5]
+
+    def energy(d, w_):
+        return cm.energy(cm.evaluate(cm.rollers, cm.u(d) - w_, w_), w_)
+
+    ev = cm.evaluate(cm.rollers, cm.u(delta) - w, w)
+    ring = cm.ring_force(ev)
+    for j, h in enumerate([1e-7] * 3 + [1e-9] * 2):               # mm, rad: central
+        e = np.zeros(5)
+        e[j] = h
+        gradient = (energy(delta + e, w) - energy(delta - e, w)) / (2 * h)
+        # 1e-6 of the component (measured agreement 1e-9..1e-8: the differences' rounding).
+        assert -gradient == pytest.approx(ring[j], rel=1e-6)
+    roller = int(np.argmax(ev.q_i + ev.q_o))
+    assert ev.q_f[roller] > 0.0
+    for k, h in enumerate([1e-7, 1e-7, 1e-9]):
+        e = np.zeros_like(w)
+        e[roller, k] = h
+        gradient = (energy(delta, w + e) - energy(delta, w - e)) / (2 * h)
+        assert -gradient == pytest.approx(ev.r[roller, k], rel=1e-6)
 
 
 def test_c7_tangent_matches_finite_differences():

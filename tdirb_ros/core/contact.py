@@ -266,6 +266,20 @@ class ContactModel:
         outer_gen -= (g.mu * self.mobilised(ev.q_o) * ev.q_o)[:, None] * g.f_o
         return self.t_flat_t @ outer_gen.reshape(-1)
 
+    def energy(self, ev: Evaluation, w) -> float:
+        """
+        Elastic energy of every contact and the regularisation at the state ``ev`` (N mm).
+
+        Without friction the law is conservative: the ring force and R_w are minus its
+        gradients in the ring and roller motions (slice q = c dl d^(10/9) stores 9/19 q d,
+        the rib Q_f = c_f d^(3/2) stores 2/5 Q_f d, k_reg w stores k_reg w^2 / 2).
+        """
+        slices = float((ev.slices * np.power(ev.slices / self.cdl, 0.9)).sum())
+        rib = 0.0
+        if self.geometry.c_f > 0.0:
+            rib = float((ev.q_f * np.power(ev.q_f / self.geometry.c_f, 2.0 / 3.0)).sum())
+        return 9.0 / 19.0 * slices + 0.4 * rib + 0.5 * float((self.geometry.k_reg * w * w).sum())
+
     def mobilised(self, q):
         """Share of the friction coefficient a contact carrying ``q`` [N] has (see _mobilise)."""
         q_m = self.mobilisation

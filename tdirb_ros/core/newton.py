@@ -444,6 +444,16 @@ def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOpti
         err_ = max_abs(r_g * sc.inverse)
         return w_, ev_, r_g, err_, ok_ and tol <= sc.roller_tolerance, (frozen_, locked_)
 
+    # Without friction the law is conservative and its energy convex: the line search then
+    # asks the energy of the free DOFs to fall, which the residual norm may not along a good
+    # step (free-tilt sweeps without friction: worst 118 -> 50 evaluations, TRB pair 98 -> 27).
+    conservative = g.mu == 0.0
+
+    def merit(delta_, w_, ev_, r_g_):
+        if conservative:
+            return cm.energy(ev_, w_) - float(loads[free] @ delta_[free])
+        return _l2(r_g_, sc.inverse)
+
     w, ev, r_g, err, tight, held = ring_state(delta, w, 1.0)
     trust = 1.0
     history = [err]
@@ -473,9 +483,13 @@ def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOpti
         dw = clip_to_ring(du, dw, NESTED_ROLLER_REACH, half_length=0.5 * g.l_we)
         alpha = 1.0
         accepted = False
-        for _ in range(ROUGH_HALVINGS if rough else RING_HALVINGS):  # Armijo on the max-norm
+        here = merit(delta, w, ev, r_g)
+        slope = min(-float(r_g[free] @ step[free]), 0.0)    # the energy's rate along it
+        for _ in range(ROUGH_HALVINGS if rough else RING_HALVINGS):  # Armijo
             trial = ring_state(delta + alpha * step, w + alpha * dw, err)
-            if _l2(trial[2], sc.inverse) <= (1.0 - ARMIJO * alpha) * _l2(r_g, sc.inverse):
+            there = merit(delta + alpha * step, trial[0], trial[1], trial[2])
+            if (there <= here + ARMIJO * alpha * slope) if conservative \
+                    else there <= (1.0 - ARMIJO * alpha) * here:
                 accepted = True
                 break
             alpha *= 0.5
