@@ -83,9 +83,6 @@ HEAVIER_START = 2.0
 # 1/16 -> 1/256 took light cases over the 2 s bound from 1 to 0 of 200 without play, from 6 to
 # 3 (10 um) and 41 to 37 (100 um) of 50 with it.
 MIN_DECADE_STEP = 1.0 / 256.0
-# A light load with play below this share of the mobilisation load Q_m is solved without
-# raceway friction first: its rollers' friction is then at most 3 mu Q / Q_m of their load.
-FRICTIONLESS_SHARE = 0.1
 # The friction of a light load with play is raised from a mobilisation load this many decades
 # above its own (each roller's friction then under 3 mu Q / (10^3 Q_m) of its load: barely
 # off the frictionless state it starts from); 6 tried: the same folds, more steps.
