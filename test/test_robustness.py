@@ -115,6 +115,23 @@ def test_light_loads_with_play_past_a_fold_solved_by_raising_the_friction():
         assert outer_ring_imbalance(model, r) <= 1e-5 + FLOATING_ROLLERS_N / f_ref, i
 
 
+# Two of those whose friction raise itself folds back short of the full friction: they
+# converge only along the curve past the fold (folds.past_folds; now 1 142 and 1 695
+# evaluations, both ended at the 2 s bound without it).
+PAST_A_FOLD_CASES = (48, 4)
+
+
+def test_light_loads_with_play_whose_friction_raise_folds_go_past_the_fold():
+    model = BearingModel(BearingConfig().with_overrides({'raceway_clearance_m': 100e-6}))
+    cases = light_cases(max(PAST_A_FOLD_CASES) + 1)
+    for i in PAST_A_FOLD_CASES:
+        r = model.solve(cases[i], options=SolverOptions(max_time_s=5.0))
+        assert r.converged, (i, r.status)
+        assert r.evaluations <= 2 * 1700, (i, r.evaluations)     # twice the most measured
+        f_ref = max(np.linalg.norm(cases[i].loads[:3]), 1e3)
+        assert outer_ring_imbalance(model, r) <= 1e-5 + FLOATING_ROLLERS_N / f_ref, i
+
+
 def test_zero_load_from_a_warm_start_is_the_unloaded_bearing(paper_model):
     # A warm chain down to zero once kept 29 rollers per row at ~89 N (a self-stressed state
     # of the friction law); a cold solve gives 0.

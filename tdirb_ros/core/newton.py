@@ -358,9 +358,6 @@ def fast_newton(rollers: RollerSolver, loads, free, delta, w, target, opts: Solv
         # Tilts too: a light roller's tilt step (small rotational stiffness) would dig its
         # ends in; the roller end may move as far as its centre may.
         d_w = clip_to_ring(du, d_w, FAST_ROLLER_REACH, 0.5 * g.l_we)
-        both = (ev.q_i > 0.0) & (ev.q_o > 0.0)
-        idle = None if both.all() else ~both[:, None]
-        unseated = np.flatnonzero(both & (ev.q_f == 0.0) & (g.c_f > 0.0))   # none: no rib
         # Backtrack the joint step while the ring residual grows by more than FAST_GROWTH (a
         # roller entering or leaving contact at the edge of the load zone makes the full step
         # overshoot).
@@ -369,14 +366,8 @@ def fast_newton(rollers: RollerSolver, loads, free, delta, w, target, opts: Solv
             delta_try = delta + alpha * step
             if not limited and halving == 0:
                 delta_try[~free] = target[~free]          # exactly, not up to rounding
-            w_try = w + alpha * d_w
-            u_try = cm.u(delta_try)
-            if idle is not None:
-                w_try = np.where(idle, rollers.rest_pose(u_try), w_try)
-            if unseated.size:
-                w_try[unseated] = rollers.rib_seat(unseated, u_try[unseated], w_try[unseated],
-                                                   ev.q_o[unseated])
-            ev_try = cm.evaluate(cm.rollers, u_try - w_try, w_try)
+            w_try = settled_rollers(rollers, ev, delta_try, w + alpha * d_w)
+            ev_try = cm.evaluate(cm.rollers, cm.u(delta_try) - w_try, w_try)
             r_try = loads + cm.ring_force(ev_try)
             err_try = max_abs(r_try * sc.inverse)
             # A step that moves a prescription changes the problem: nothing to compare with.
@@ -387,6 +378,26 @@ def fast_newton(rollers: RollerSolver, loads, free, delta, w, target, opts: Solv
             moving = bool(fixed.any())
         delta, w, ev, r_g, err = delta_try, w_try, ev_try, r_try, err_try
     return Attempt(delta, w, SolveStatus.FAST_FAILED, it, it, err, ev)
+
+
+def settled_rollers(rollers: RollerSolver, ev, delta, w):
+    """
+    Return the roller motions after a joint step to ``delta`` from the state ``ev``.
+
+    ``w`` is the stepped motion (a fresh array: it may be changed in place). Rollers that
+    touched one raceway or none wait in their rest pose, loaded rollers off their rib are
+    seated on it (none without a rib).
+    """
+    both = (ev.q_i > 0.0) & (ev.q_o > 0.0)
+    unseated = np.flatnonzero(both & (ev.q_f == 0.0) & (rollers.geometry.c_f > 0.0))
+    if both.all() and not unseated.size:
+        return w
+    u = rollers.contact.u(delta)
+    if not both.all():
+        w = np.where(~both[:, None], rollers.rest_pose(u), w)
+    if unseated.size:
+        w[unseated] = rollers.rib_seat(unseated, u[unseated], w[unseated], ev.q_o[unseated])
+    return w
 
 
 def continuation(rollers: RollerSolver, loads, target, free, delta, w, cache, opts,

@@ -43,6 +43,7 @@ from .attempts import AttemptLog, in_steps
 from .bearing_types import case_problem, implied_case
 from .config import BearingConfig
 from .contact import ContactModel
+from .folds import past_folds
 from .geometry import build_geometry
 from .linalg import solve_batched
 from .loadcase import InputError, LoadCase, SolverOptions
@@ -391,7 +392,17 @@ class BearingModel:
             return None
         out, done = in_steps(out, FRICTION_RAISE_DECADES, MIN_DECADE_STEP, raised, log, opts,
                              t0)
-        return log.add(out) if done == FRICTION_RAISE_DECADES else None
+        if done == FRICTION_RAISE_DECADES:
+            return log.add(out)
+
+        def family(t):
+            return loads, self.contact.mobilised_friction(
+                q_m * 10.0 ** (FRICTION_RAISE_DECADES - t))
+
+        # Its branch folds back short of the case's own friction: along the curve past it.
+        out = past_folds(self.rollers, family, free, out, done, FRICTION_RAISE_DECADES, opts,
+                         t0)
+        return log.add(out) if out.status.converged else None
 
     def _lowered_load(self, loads, free, prescribed, target, opts, t0, log, factor):
         """

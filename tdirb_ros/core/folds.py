@@ -1,0 +1,201 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Pseudo-arc-length continuation of a one-parameter family of ring problems past its folds.
+
+A continuation in a parameter t (docs/solver.md: the friction raised at a light load) ends
+where its branch folds back: there the condensed tangent is singular and no nearby solution
+exists at a larger t. Parametrised by its arc length instead, the solution curve passes the
+fold and can come back to larger t (an S-shaped branch). Each point of the curve is found by
+Newton on the ring's free DOFs and t together, with one more equation, the distance along the
+tangent (Keller's bordered system), every roller balanced in each trial as in the nested
+Newton (with the joint step of the fast path instead, rollers leaving contact on the way broke
+the corrector). Units: N / mm / rad; t is dimensionless.
+"""
+
+from __future__ import annotations
+
+import time
+from types import SimpleNamespace
+
+import numpy as np
+
+from .linalg import max_abs
+from .newton import (Attempt, condense, FAST_GROWTH, FAST_HALVINGS, fast_newton,
+                     FAST_ROLLER_REACH, RING_STEP_LIMITS, scales, settled_rollers,
+                     SMALL_ROLLER_LOAD)
+from .results import SolveStatus
+from .rollers import clip_to_ring
+
+# Step along the curve, in ring step limits (RING_STEP_LIMITS) and units of t together: the
+# first, the largest and the smallest before giving up.
+FIRST_ARC, MAX_ARC, MIN_ARC = 0.05, 1.0, 1e-4
+# A point of the curve is found within this scaled ring residual (the end point is finished
+# by the fast path to the case's own tolerance), in at most CORRECTOR_ITERATIONS: it
+# converges linearly (~0.3 per iteration); 1e-7 and 8 passed 4 of 12 folded light cases,
+# 1e-5 and 12 passed 6 (1e-4, or 20 iterations: the same 6).
+CORRECTOR_TOLERANCE = 1e-5
+CORRECTOR_ITERATIONS = 12
+# The rollers of a trial are balanced in at most this many roller Newton iterations.
+ROLLER_ITERATIONS = 50
+# The parameter derivative is a forward difference over this step of t.
+PARAMETER_STEP = 1e-6
+# At most this many points of the curve per continuation.
+MAX_POINTS = 400
+
+
+class _Point:
+    """A point of the curve: ring and rollers, the parameter, the state and its residual."""
+
+    def __init__(self, delta, w, t):
+        self.delta, self.w, self.t = delta, w, t
+        self.ev = self.r_g = None
+        self.err = np.inf
+
+
+def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: float, opts,
+               t0) -> Attempt:
+    """
+    Continue the solution ``start`` at ``t_start`` along its curve to ``t_end``.
+
+    ``family(t)`` returns (loads (5,), a context manager under which the contact evaluates
+    the problem at t). Returns the fast path's attempt at ``t_end``, or the last point
+    reached with FAST_FAILED.
+    """
+    sc = scales(rollers, family(t_start)[0], free)
+    idx = np.flatnonzero(free)
+    scale = np.append(RING_STEP_LIMITS[idx], 1.0)        # (free DOFs, t) in like units
+    point = _Point(start.delta, start.w, t_start)
+    point.ev = start.evaluation
+    _ring(rollers, family, point, sc)
+    tangent = None
+    arc = FIRST_ARC
+    for _ in range(MAX_POINTS):
+        # (below t = 0 the curve heads back to where the continuation began, not past a fold)
+        if arc < MIN_ARC or point.t < 0.0 or _late(opts, t0):
+            break
+        matrix, rates = _bordered(rollers, family, point, sc, idx)
+        tangent = _tangent(matrix, scale, tangent)
+        if point.t + arc * tangent[-1] >= t_end:
+            # The end is within this step: the fast path from where the tangent meets it.
+            ahead = (t_end - point.t) / tangent[-1]
+            delta, w = _predicted(rollers, point, rates, idx, ahead * tangent * scale)
+            loads, context = family(t_end)
+            with context:
+                out = fast_newton(rollers, loads, free, delta, w, delta, opts)
+            if out.status.converged:
+                return out
+            arc = 0.5 * ahead
+            continue
+        found = _corrected(rollers, family, point, rates, idx, sc, tangent, scale, arc, opts,
+                           t0)
+        if found is None:
+            arc *= 0.5
+        else:
+            point, arc = found, min(2.0 * arc, MAX_ARC)
+    return start._replace(delta=point.delta, w=point.w, status=SolveStatus.FAST_FAILED,
+                          evaluation=point.ev)
+
+
+def _ring(rollers, family, point, sc):
+    loads, _ = family(point.t)
+    point.r_g = loads + rollers.contact.ring_force(point.ev)
+    point.err = max_abs(point.r_g * sc.inverse)
+
+
+def _balanced(rollers, family, point, sc):
+    """Balance every roller at the point's ring motion and parameter; returns the point."""
+    _, context = family(point.t)
+    with context:
+        point.w, point.ev, _, _, _, _ = rollers.equilibrate(
+            rollers.contact.u(point.delta), point.w, sc.roller_tolerance, ROLLER_ITERATIONS,
+            sc.load_floor, lock_below=SMALL_ROLLER_LOAD * sc.f_ref)
+    _ring(rollers, family, point, sc)
+    return point
+
+
+def _bordered(rollers, family, point, sc, idx):
+    """
+    Linearise at ``point``.
+
+    Returns the (k, k+1) matrix [K_c  -c] of the free DOFs and t, and what the rollers' step
+    needs: the condensed right-hand side, x of :func:`.newton.condense` and A^-1 dR_w/dt.
+    """
+    cm = rollers.contact
+    loads, context = family(point.t + PARAMETER_STEP)
+    with context:
+        shifted = cm.evaluate(cm.rollers, cm.u(point.delta) - point.w, point.w, jacobian=False)
+    b = (shifted.r - point.ev.r) / PARAMETER_STEP
+    g_t = (loads + cm.ring_force(shifted) - point.r_g) / PARAMETER_STEP
+    load = point.ev.q_i + point.ev.q_o + point.ev.q_f
+    settled = (rollers.error(point.ev) <= sc.roller_tolerance) | (load < sc.load_floor)
+    k_c, condensed_r, x = condense(rollers, point.ev, settled)
+    _, condensed_b, x_b = condense(rollers, SimpleNamespace(a=point.ev.a, p=point.ev.p, r=b),
+                                   settled)
+    matrix = np.concatenate([k_c[np.ix_(idx, idx)], -(condensed_b - g_t)[idx, None]], axis=1)
+    return matrix, (condensed_r - point.r_g, x, x_b[:, :, 5])
+
+
+def _tangent(matrix, scale, previous):
+    """Return the unit null vector of ``matrix`` (scaled units), turned like ``previous``."""
+    v = np.linalg.svd(matrix * scale)[2][-1]
+    reference = previous if previous is not None else np.append(np.zeros(v.size - 1), 1.0)
+    return v if v @ reference >= 0.0 else -v
+
+
+def _predicted(rollers, point, rates, idx, move):
+    """Return ring and rollers moved by ``move`` (free DOFs, t) along the linearisation."""
+    _, x, x_b = rates
+    step = np.zeros(6)
+    step[idx] = move[:-1]
+    step[5] = 1.0
+    d_w = -(x @ step) - x_b * move[-1]
+    d_w = clip_to_ring(rollers.contact.u(step[:5]), d_w, FAST_ROLLER_REACH,
+                       0.5 * rollers.geometry.l_we)
+    delta = point.delta + step[:5]
+    return delta, settled_rollers(rollers, point.ev, delta, point.w + d_w)
+
+
+def _late(opts, t0) -> bool:
+    return opts.max_time_s is not None and time.perf_counter() - t0 > opts.max_time_s
+
+
+def _corrected(rollers, family, point, rates, idx, sc, tangent, scale, arc, opts, t0):
+    """Return the point of the curve at ``arc`` along ``tangent`` from ``point``, or None."""
+    aim = np.append(point.delta[idx], point.t) / scale + arc * tangent
+    delta, w = _predicted(rollers, point, rates, idx, arc * tangent * scale)
+    trial = _balanced(rollers, family, _Point(delta, w, point.t + arc * tangent[-1]), sc)
+    for _ in range(CORRECTOR_ITERATIONS):
+        if trial.err < CORRECTOR_TOLERANCE:
+            return trial
+        if _late(opts, t0):
+            return None
+        matrix, rates = _bordered(rollers, family, trial, sc, idx)
+        here = np.append(trial.delta[idx], trial.t) / scale
+        try:
+            move = np.linalg.solve(np.vstack([matrix, tangent / scale]),
+                                   np.append(rates[0][idx], (aim - here) @ tangent))
+        except np.linalg.LinAlgError:
+            return None
+        # Shorter while the ring residual grows more than FAST_GROWTH times (a roller entering
+        # or leaving contact makes the full step overshoot), as in the fast path.
+        for halving in range(FAST_HALVINGS + 1):
+            share = 0.5 ** halving
+            delta, w = _predicted(rollers, trial, rates, idx, share * move)
+            step = _balanced(rollers, family, _Point(delta, w, trial.t + share * move[-1]), sc)
+            if step.err <= FAST_GROWTH * trial.err:
+                break
+        trial = step
+    return None
