@@ -104,15 +104,8 @@ FOLDED_LIGHT_CASES = (18, 27, 24)
 
 
 def test_light_loads_with_play_past_a_fold_solved_by_raising_the_friction():
-    model = BearingModel(BearingConfig().with_overrides({'raceway_clearance_m': 100e-6}))
-    cases = light_cases(max(FOLDED_LIGHT_CASES) + 1)
-    for i in FOLDED_LIGHT_CASES:
-        r = model.solve(cases[i], options=SolverOptions(max_time_s=5.0))
-        assert r.converged, (i, r.status)
-        # Twice the most measured: the lowering's failed steps come first.
-        assert r.evaluations <= 1700, (i, r.evaluations)
-        f_ref = max(np.linalg.norm(cases[i].loads[:3]), 1e3)
-        assert outer_ring_imbalance(model, r) <= 1e-5 + FLOATING_ROLLERS_N / f_ref, i
+    # Twice the most measured: the lowering's failed steps come first.
+    _check_light_cases_with_play(FOLDED_LIGHT_CASES, max_evaluations=1700)
 
 
 # Two of those whose friction raise itself folds back short of the full friction: they
@@ -122,12 +115,16 @@ PAST_A_FOLD_CASES = (48, 4)
 
 
 def test_light_loads_with_play_whose_friction_raise_folds_go_past_the_fold():
+    _check_light_cases_with_play(PAST_A_FOLD_CASES, max_evaluations=2 * 1700)
+
+
+def _check_light_cases_with_play(indices, max_evaluations):
     model = BearingModel(BearingConfig().with_overrides({'raceway_clearance_m': 100e-6}))
-    cases = light_cases(max(PAST_A_FOLD_CASES) + 1)
-    for i in PAST_A_FOLD_CASES:
+    cases = light_cases(max(indices) + 1)
+    for i in indices:
         r = model.solve(cases[i], options=SolverOptions(max_time_s=5.0))
         assert r.converged, (i, r.status)
-        assert r.evaluations <= 2 * 1700, (i, r.evaluations)     # twice the most measured
+        assert r.evaluations <= max_evaluations, (i, r.evaluations)
         f_ref = max(np.linalg.norm(cases[i].loads[:3]), 1e3)
         assert outer_ring_imbalance(model, r) <= 1e-5 + FLOATING_ROLLERS_N / f_ref, i
 
