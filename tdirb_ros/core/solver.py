@@ -359,8 +359,9 @@ class BearingModel:
         its branch. Without friction (solved by a twin model) the ring goes where its play
         lets it; from there the friction comes in as the mobilisation load falls from
         FRICTION_RAISE_DECADES above the case's ``q_m``, each step a warm fast solve, halved
-        when it fails (that branch can end at a fold too). Returns the converged attempt at
-        ``q_m`` (in ``log``), or None.
+        when it fails; where that branch folds back too, along its curve past the fold
+        (:func:`.folds.past_folds`). Returns the converged attempt at ``q_m`` (in ``log``), or
+        None.
         """
         if self._twin is None:
             self._twin = BearingModel(dataclasses.replace(self.config,
@@ -380,28 +381,24 @@ class BearingModel:
         if log.add(out).status.converged:
             return out
 
+        def family(t):                  # the case with the friction raised by t decades
+            return loads, self.contact.mobilised_friction(
+                q_m * 10.0 ** (FRICTION_RAISE_DECADES - t))
+
         def raised(prev, _, to):
-            with self.contact.mobilised_friction(q_m * 10.0 ** (FRICTION_RAISE_DECADES - to)):
+            with family(to)[1]:
                 return fast_newton(self.rollers, loads, free, prev.delta, prev.w, target, opts)
 
-        with self.contact.mobilised_friction(q_m * 10.0 ** FRICTION_RAISE_DECADES):
-            out = fast_newton(self.rollers, loads, free, plain.state.delta, plain.state.w,
-                              target, opts)
+        out = raised(plain.state, 0.0, 0.0)
         log.count(out)
         if not out.status.converged:
             return None
         out, done = in_steps(out, FRICTION_RAISE_DECADES, MIN_DECADE_STEP, raised, log, opts,
                              t0)
-        if done == FRICTION_RAISE_DECADES:
-            return log.add(out)
-
-        def family(t):
-            return loads, self.contact.mobilised_friction(
-                q_m * 10.0 ** (FRICTION_RAISE_DECADES - t))
-
-        # Its branch folds back short of the case's own friction: along the curve past it.
-        out = past_folds(self.rollers, family, free, out, done, FRICTION_RAISE_DECADES, opts,
-                         t0)
+        if done < FRICTION_RAISE_DECADES:
+            # Its branch folds back short of the case's own friction: along the curve past it.
+            out = past_folds(self.rollers, family, free, out, done, FRICTION_RAISE_DECADES,
+                             opts, t0)
         return log.add(out) if out.status.converged else None
 
     def _lowered_load(self, loads, free, prescribed, target, opts, t0, log, factor):
