@@ -72,8 +72,9 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
 
     ``family(t)`` returns (loads (5,), a context manager under which the contact evaluates
     the problem at t). Returns the fast path's attempt at ``t_end``, or the last point
-    reached with FAST_FAILED.
+    reached with FAST_FAILED; its iteration counts include the work along the curve.
     """
+    spent = np.zeros(2, dtype=int)                        # ring and roller iterations
     sc = scales(rollers, family(t_start)[0], free)
     idx = np.flatnonzero(free)
     scale = np.append(RING_STEP_LIMITS[idx], 1.0)        # (free DOFs, t) in like units
@@ -96,17 +97,20 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
             with context:
                 out = fast_newton(rollers, loads, free, delta, w, delta, opts)
             if out.status.converged:
-                return out
+                return out._replace(iterations=out.iterations + int(spent[0]),
+                                    roller_iterations=out.roller_iterations + int(spent[1]))
+            spent += (out.iterations, out.roller_iterations)
             arc = 0.5 * ahead
             continue
         found = _corrected(rollers, family, point, rates, idx, sc, tangent, scale, arc, opts,
-                           t0)
+                           t0, spent)
         if found is None:
             arc *= 0.5
         else:
             point, arc = found, min(2.0 * arc, MAX_ARC)
     return start._replace(delta=point.delta, w=point.w, status=SolveStatus.FAST_FAILED,
-                          evaluation=point.ev)
+                          evaluation=point.ev, iterations=int(spent[0]),
+                          roller_iterations=int(spent[1]), residual=point.err)
 
 
 def _ring(rollers, family, point, sc):
@@ -115,13 +119,14 @@ def _ring(rollers, family, point, sc):
     point.err = max_abs(point.r_g * sc.inverse)
 
 
-def _balanced(rollers, family, point, sc):
+def _balanced(rollers, family, point, sc, spent):
     """Balance every roller at the point's ring motion and parameter; returns the point."""
     _, context = family(point.t)
     with context:
-        point.w, point.ev, _, _, _, _ = rollers.equilibrate(
+        point.w, point.ev, _, _, _, its = rollers.equilibrate(
             rollers.contact.u(point.delta), point.w, sc.roller_tolerance, ROLLER_ITERATIONS,
             sc.load_floor, lock_below=SMALL_ROLLER_LOAD * sc.f_ref)
+    spent[1] += its
     _ring(rollers, family, point, sc)
     return point
 
@@ -172,16 +177,18 @@ def _late(opts, t0) -> bool:
     return opts.max_time_s is not None and time.perf_counter() - t0 > opts.max_time_s
 
 
-def _corrected(rollers, family, point, rates, idx, sc, tangent, scale, arc, opts, t0):
+def _corrected(rollers, family, point, rates, idx, sc, tangent, scale, arc, opts, t0, spent):
     """Return the point of the curve at ``arc`` along ``tangent`` from ``point``, or None."""
     aim = np.append(point.delta[idx], point.t) / scale + arc * tangent
     delta, w = _predicted(rollers, point, rates, idx, arc * tangent * scale)
-    trial = _balanced(rollers, family, _Point(delta, w, point.t + arc * tangent[-1]), sc)
+    trial = _balanced(rollers, family, _Point(delta, w, point.t + arc * tangent[-1]), sc,
+                      spent)
     for _ in range(CORRECTOR_ITERATIONS):
         if trial.err < CORRECTOR_TOLERANCE:
             return trial
         if _late(opts, t0):
             return None
+        spent[0] += 1
         matrix, rates = _bordered(rollers, family, trial, sc, idx)
         here = np.append(trial.delta[idx], trial.t) / scale
         try:
@@ -194,7 +201,8 @@ def _corrected(rollers, family, point, rates, idx, sc, tangent, scale, arc, opts
         for halving in range(FAST_HALVINGS + 1):
             share = 0.5 ** halving
             delta, w = _predicted(rollers, trial, rates, idx, share * move)
-            step = _balanced(rollers, family, _Point(delta, w, trial.t + share * move[-1]), sc)
+            step = _balanced(rollers, family, _Point(delta, w, trial.t + share * move[-1]), sc,
+                             spent)
             if step.err <= FAST_GROWTH * trial.err:
                 break
         trial = step

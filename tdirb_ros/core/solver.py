@@ -399,7 +399,10 @@ class BearingModel:
             # Its branch folds back short of the case's own friction: along the curve past it.
             out = past_folds(self.rollers, family, free, out, done, FRICTION_RAISE_DECADES,
                              opts, t0)
-        return log.add(out) if out.status.converged else None
+            if not out.status.converged:
+                log.count(out)
+                return None
+        return log.add(out)
 
     def _lowered_load(self, loads, free, prescribed, target, opts, t0, log, factor):
         """
