@@ -19,7 +19,8 @@ import math
 import numpy as np
 import pytest
 
-from tdirb_ros.core import BearingConfig, BearingModel, LoadCase, SolverOptions, SolveStatus
+from tdirb_ros.core import BearingConfig, BearingModel, load_config, LoadCase, SolverOptions, \
+    SolveStatus
 from tdirb_ros.core import newton
 from tdirb_ros.core.attempts import AttemptLog, in_steps
 from tools.robustness import CELLS, light_cases, ONE_ROW_CELLS, outer_ring_imbalance, \
@@ -118,8 +119,21 @@ def test_light_loads_with_play_whose_friction_raise_folds_go_past_the_fold():
     _check_light_cases_with_play(PAST_A_FOLD_CASES, max_evaluations=2 * 1700)
 
 
-def _check_light_cases_with_play(indices, max_evaluations):
-    model = BearingModel(BearingConfig().with_overrides({'raceway_clearance_m': 100e-6}))
+# Light loads on the frictionless TRB pair with 50 um of play whose lowering creeps: the
+# nested Newton with exactly balanced rollers descends the energy (now 809 and 482
+# evaluations; without it at the 2 s bound or out of iterations).
+FRICTIONLESS_PLAY_CASES = (42, 48)
+
+
+def test_frictionless_light_loads_with_play_descend_the_energy():
+    _check_light_cases_with_play(FRICTIONLESS_PLAY_CASES, max_evaluations=2 * 809,
+                                 config=load_config('trb_pair_example',
+                                                    {'raceway_clearance_m': 50e-6}))
+
+
+def _check_light_cases_with_play(indices, max_evaluations, config=None):
+    model = BearingModel(config or BearingConfig().with_overrides(
+        {'raceway_clearance_m': 100e-6}))
     cases = light_cases(max(indices) + 1)
     for i in indices:
         r = model.solve(cases[i], options=SolverOptions(max_time_s=5.0))

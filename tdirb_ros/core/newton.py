@@ -424,13 +424,15 @@ def continuation(rollers: RollerSolver, loads, target, free, delta, w, cache, op
 
 
 def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOptions, t0,
-                  persist_freeze=0.0, rough=False) -> Attempt:
+                  persist_freeze=0.0, rough=False, exact_rollers=False) -> Attempt:
     """
     Outer Newton on the free ring DOFs with the condensed tangent, rollers balanced inside.
 
     Rollers frozen at the slicing limit stay frozen once the ring residual is below
     ``persist_freeze`` (0 = never). ``rough``: stop at the ring tolerance without the final
-    tightening of the rollers (a start for the fast path, not a result).
+    tightening of the rollers (a start for the fast path, not a result). ``exact_rollers``:
+    balance the rollers of every trial to their own tolerance, not INEXACT_ROLLERS of the
+    ring residual (dearer trials, but without friction an energy free of their noise).
     """
     cm = rollers.contact
     g = rollers.geometry
@@ -444,7 +446,8 @@ def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOpti
         # (re-freezing them elsewhere in every trial made it noisy). Far from it, every
         # roller solve starts unfrozen (a roller frozen in a bad early state stays wrong).
         nonlocal roller_its
-        tol = max(sc.roller_tolerance, INEXACT_ROLLERS * err_hint * sc.f_ref)
+        tol = sc.roller_tolerance if exact_rollers \
+            else max(sc.roller_tolerance, INEXACT_ROLLERS * err_hint * sc.f_ref)
         u = cm.u(delta_)
         keep = held if err_hint < persist_freeze else (None, None)
         w_, ev_, ok_, frozen_, locked_, its_ = rollers.equilibrate(

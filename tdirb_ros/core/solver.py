@@ -20,7 +20,8 @@ A solve tries strategies in order until one converges (docs/solver.md):
 1. warm starts only: the fast Newton (:func:`.newton.fast_newton`) from the previous
    solution; then the same in CONTINUATION_PARTS equal steps from the previous case;
 2. a light load (below LIGHT_START_LOAD): solved at that load, then lowered; with play,
-   where that fails, solved without raceway friction and the friction raised; a bearing with
+   where that fails, the nested Newton with exact rollers (no friction) or the case solved
+   without raceway friction and the friction raised (with friction); a bearing with
    play: briefly from the cold start that takes up the play, else solved without play and
    the play opened;
 3. from cold (a cold start, or after the above failed): the nested Newton to a ring residual
@@ -199,6 +200,13 @@ class BearingModel:
                                          LIGHT_START_LOAD / measure)
             if lowered is not None:
                 out = log.add(lowered)
+        if light and self.geometry.clearance > 0.0 and self.geometry.mu == 0.0 \
+                and not settled():
+            # 2a. With play and without friction, where the lowering crept: the energy is
+            # convex, and the nested Newton with every trial's rollers balanced exactly
+            # descends it from the cold start that takes up the play.
+            out = log.add(nested_newton(self.rollers, loads, free, *cold, opts, t0,
+                                        PERSISTENT_FREEZE_BELOW, exact_rollers=True))
         if light and self.geometry.clearance > 0.0 and q_m > 0.0 and not settled():
             # 2a. With play, where the lowering ended at a fold of its branch: solved without
             # raceway friction, then with it.
