@@ -170,7 +170,7 @@ def _predicted(rollers, point, rates, idx, move):
     d_w = clip_to_ring(rollers.contact.u(step[:5]), d_w, FAST_ROLLER_REACH,
                        0.5 * rollers.geometry.l_we)
     delta = point.delta + step[:5]
-    return delta, settled_rollers(rollers, point.ev, delta, point.w + d_w)
+    return delta, settled_rollers(rollers, point.ev, rollers.contact.u(delta), point.w + d_w)
 
 
 def _late(opts, t0) -> bool:

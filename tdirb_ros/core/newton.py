@@ -366,8 +366,9 @@ def fast_newton(rollers: RollerSolver, loads, free, delta, w, target, opts: Solv
             delta_try = delta + alpha * step
             if not limited and halving == 0:
                 delta_try[~free] = target[~free]          # exactly, not up to rounding
-            w_try = settled_rollers(rollers, ev, delta_try, w + alpha * d_w)
-            ev_try = cm.evaluate(cm.rollers, cm.u(delta_try) - w_try, w_try)
+            u_try = cm.u(delta_try)
+            w_try = settled_rollers(rollers, ev, u_try, w + alpha * d_w)
+            ev_try = cm.evaluate(cm.rollers, u_try - w_try, w_try)
             r_try = loads + cm.ring_force(ev_try)
             err_try = max_abs(r_try * sc.inverse)
             # A step that moves a prescription changes the problem: nothing to compare with.
@@ -380,9 +381,9 @@ def fast_newton(rollers: RollerSolver, loads, free, delta, w, target, opts: Solv
     return Attempt(delta, w, SolveStatus.FAST_FAILED, it, it, err, ev)
 
 
-def settled_rollers(rollers: RollerSolver, ev, delta, w):
+def settled_rollers(rollers: RollerSolver, ev, u, w):
     """
-    Return the roller motions after a joint step to ``delta`` from the state ``ev``.
+    Return the roller motions after a joint step to ``u`` (T delta) from the state ``ev``.
 
     ``w`` is the stepped motion (a fresh array: it may be changed in place). Rollers that
     touched one raceway or none wait in their rest pose, loaded rollers off their rib are
@@ -392,7 +393,6 @@ def settled_rollers(rollers: RollerSolver, ev, delta, w):
     unseated = np.flatnonzero(both & (ev.q_f == 0.0) & (rollers.geometry.c_f > 0.0))
     if both.all() and not unseated.size:
         return w
-    u = rollers.contact.u(delta)
     if not both.all():
         w = np.where(~both[:, None], rollers.rest_pose(u), w)
     if unseated.size:
