@@ -23,7 +23,6 @@ another problem (a wider play, a lower load, released tilts) in adaptive steps.
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
@@ -41,7 +40,7 @@ def in_steps(out, total, min_step, attempt, log, opts, t0):
     """
     done, step = 0.0, 1.0
     while done < total and step >= min_step:
-        if opts.max_time_s is not None and time.perf_counter() - t0 > opts.max_time_s:
+        if opts.out_of_time(t0):
             break
         to = min(total, done + step)
         trial = attempt(out, done, to)

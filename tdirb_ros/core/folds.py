@@ -27,7 +27,6 @@ the corrector). Units: N / mm / rad; t is dimensionless.
 
 from __future__ import annotations
 
-import time
 from types import SimpleNamespace
 
 import numpy as np
@@ -85,7 +84,7 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
     arc = FIRST_ARC
     for _ in range(MAX_POINTS):
         # (below t = 0 the curve heads back to where the continuation began, not past a fold)
-        if arc < MIN_ARC or point.t < 0.0 or _late(opts, t0):
+        if arc < MIN_ARC or point.t < 0.0 or opts.out_of_time(t0):
             break
         matrix, rates = _bordered(rollers, family, point, sc, idx)
         tangent = _tangent(matrix, scale, tangent)
@@ -173,10 +172,6 @@ def _predicted(rollers, point, rates, idx, move):
     return delta, settled_rollers(rollers, point.ev, rollers.contact.u(delta), point.w + d_w)
 
 
-def _late(opts, t0) -> bool:
-    return opts.max_time_s is not None and time.perf_counter() - t0 > opts.max_time_s
-
-
 def _corrected(rollers, family, point, rates, idx, sc, tangent, scale, arc, opts, t0, spent):
     """Return the point of the curve at ``arc`` along ``tangent`` from ``point``, or None."""
     aim = np.append(point.delta[idx], point.t) / scale + arc * tangent
@@ -186,7 +181,7 @@ def _corrected(rollers, family, point, rates, idx, sc, tangent, scale, arc, opts
     for _ in range(CORRECTOR_ITERATIONS):
         if trial.err < CORRECTOR_TOLERANCE:
             return trial
-        if _late(opts, t0):
+        if opts.out_of_time(t0):
             return None
         spent[0] += 1
         matrix, rates = _bordered(rollers, family, trial, sc, idx)

@@ -27,7 +27,6 @@ Both return an :class:`Attempt`. Units: N / mm / rad.
 from __future__ import annotations
 
 import math
-import time
 from typing import NamedTuple, Optional
 
 import numpy as np
@@ -488,7 +487,7 @@ def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOpti
                 rough and iteration >= ROUGH_PATIENCE and err > ROUGH_PROGRESS * history[0]):
             status = SolveStatus.MAX_ITERATIONS     # (a rough start that creeps: give up)
             break
-        if opts.max_time_s is not None and time.perf_counter() - t0 > opts.max_time_s:
+        if opts.out_of_time(t0):
             status = SolveStatus.TIME_LIMIT
             break
         iteration += 1

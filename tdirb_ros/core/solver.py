@@ -375,7 +375,7 @@ class BearingModel:
             self._twin = BearingModel(dataclasses.replace(self.config,
                                                           friction_coefficient=0.0))
         twin = self._twin
-        left = None if opts.max_time_s is None else opts.max_time_s - (time.perf_counter() - t0)
+        left = opts.time_left(t0)
         if left is not None and left <= 0.0:
             return None
         evaluated0 = twin.contact.evaluated_rollers
