@@ -459,7 +459,7 @@ def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOpti
 
     # Without friction the law is conservative and its energy convex: the line search then
     # asks the energy of the free DOFs to fall, which the residual norm may not along a good
-    # step (free-tilt sweeps without friction: worst 118 -> 50 evaluations, TRB pair 98 -> 27).
+    # step toward its one minimum.
     conservative = g.mu == 0.0
 
     def merit(delta_, w_, ev_, r_g_):
@@ -497,12 +497,13 @@ def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOpti
         alpha = 1.0
         accepted = False
         here = merit(delta, w, ev, r_g)
-        slope = min(-float(r_g[free] @ step[free]), 0.0)    # the energy's rate along it
-        for _ in range(ROUGH_HALVINGS if rough else RING_HALVINGS):  # Armijo
+        # Armijo: the decrease a full step promises, the energy's rate along it (-R_g . step)
+        # or the residual norm itself.
+        promised = max(float(r_g[free] @ step[free]), 0.0) if conservative else here
+        for _ in range(ROUGH_HALVINGS if rough else RING_HALVINGS):
             trial = ring_state(delta + alpha * step, w + alpha * dw, err)
             there = merit(delta + alpha * step, trial[0], trial[1], trial[2])
-            if (there <= here + ARMIJO * alpha * slope) if conservative \
-                    else there <= (1.0 - ARMIJO * alpha) * here:
+            if there <= here - ARMIJO * alpha * promised:
                 accepted = True
                 break
             alpha *= 0.5
