@@ -200,19 +200,20 @@ class BearingModel:
                                          LIGHT_START_LOAD / measure)
             if lowered is not None:
                 out = log.add(lowered)
-        if light and self.geometry.clearance > 0.0 and self.geometry.mu == 0.0 \
-                and not settled():
-            # 2a. With play and without friction, where the lowering crept: the energy is
-            # convex, and the nested Newton with every trial's rollers balanced exactly
-            # descends it from the cold start that takes up the play.
-            out = log.add(nested_newton(self.rollers, loads, free, *cold, opts, t0,
-                                        PERSISTENT_FREEZE_BELOW, exact_rollers=True))
-        if light and self.geometry.clearance > 0.0 and q_m > 0.0 and not settled():
-            # 2a. With play, where the lowering ended at a fold of its branch: solved without
-            # raceway friction, then with it.
-            raised = self._friction_raised(case, loads, free, delta, q_m, opts, t0, log)
-            if raised is not None:
-                out = raised
+        if light and self.geometry.clearance > 0.0 and not settled():
+            # 2a. With play, where the lowering failed.
+            if self.geometry.mu == 0.0:
+                # Without friction it crept: the energy is convex, and the nested Newton with
+                # every trial's rollers balanced exactly descends it from the cold start that
+                # takes up the play.
+                out = log.add(nested_newton(self.rollers, loads, free, *cold, opts, t0,
+                                            PERSISTENT_FREEZE_BELOW, exact_rollers=True))
+            elif q_m > 0.0:
+                # With friction it ended at a fold of its branch: solved without raceway
+                # friction, then with it.
+                raised = self._friction_raised(case, loads, free, delta, q_m, opts, t0, log)
+                if raised is not None:
+                    out = raised
         if self.geometry.clearance > 0.0 and not settled():
             # 2b. A bearing with play: with its tilts held from the play-closing cold start,
             # briefly; else solved without play, then the play opened.
