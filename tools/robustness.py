@@ -74,7 +74,7 @@ CRB_CELLS: Tuple[Tuple[str, Dict], ...] = tuple(
 
 # Light combined loads (light_cases), every DOF free: without play, and with play, where
 # some of them do not converge yet (fewer cases: each failure costs the 2 s bound); the
-# frictionless TRB pair too (its light loads with play fail without any friction).
+# frictionless TRB pair too (some of its light loads with play fail without any friction).
 LIGHT_CELLS: Tuple[Tuple[str, Dict, int, Optional[str]], ...] = (
     ('light loads 1 N-10 kN', {}, 1, None),
     ('light loads, clearance 10 um', {'raceway_clearance_m': 10e-6}, 4, None),

@@ -144,10 +144,10 @@ def _bordered(rollers, family, point, sc, idx):
     b = (shifted.r - point.ev.r) / PARAMETER_STEP
     g_t = (loads + cm.ring_force(shifted) - point.r_g) / PARAMETER_STEP
     load = point.ev.q_i + point.ev.q_o + point.ev.q_f
-    settled = (rollers.error(point.ev) <= sc.roller_tolerance) | (load < sc.load_floor)
-    k_c, condensed_r, x = condense(rollers, point.ev, settled)
+    accepted = (rollers.error(point.ev) <= sc.roller_tolerance) | (load < sc.load_floor)
+    k_c, condensed_r, x = condense(rollers, point.ev, accepted)
     _, condensed_b, x_b = condense(rollers, SimpleNamespace(a=point.ev.a, p=point.ev.p, r=b),
-                                   settled)
+                                   accepted)
     matrix = np.concatenate([k_c[np.ix_(idx, idx)], -(condensed_b - g_t)[idx, None]], axis=1)
     return matrix, (condensed_r - point.r_g, x, x_b[:, :, 5])
 
