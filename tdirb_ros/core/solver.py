@@ -64,30 +64,25 @@ CONTINUATION_PARTS = 2
 COLD_HANDOFF = 1e-2
 # With play the hand-off comes earlier (the play moves the solution further than the rest of
 # the way): from the start that takes up the play, from the start without play and after the
-# whole play at once (200 cold solves per cell, 10/50/100/200 um: free-tilt medians
-# 20/25/29/36 -> 18/21/25/32 evaluations; 0.5 gave the same, 1 more).
+# whole play at once.
 PLAY_HANDOFF = 0.2
 # The whole play at once gets this many nested iterations before the play is opened in steps
-# (10 and 20 tried: the same medians, 10 the shorter tails).
+# (more gave the same medians and longer tails).
 DIRECT_PLAY_ITERATIONS = 10
 # A bearing with play is solved without it first; the play is then opened in steps, halved on
 # a failure down to this share of the clearance (then the other strategies take over).
 MIN_PLAY_STEP = 1.0 / 64.0
 # A load below this (N; the largest of |F| and |M| / r_C) is first solved at this load and
-# then lowered: light loads with 100 um of play ran into the time bound from cold, and of 200
-# light combined loads without play 15 did (3 from here; BENCHMARKS.md).
+# then lowered: from cold, light loads creep (BENCHMARKS.md).
 LIGHT_START_LOAD = 10e3
-# Where the start load itself defeats the cold strategies, this many times it is tried (200
-# light cases without play: 5 -> 3 over the 2 s bound; 4 tried: the same).
+# Where the start load itself defeats the cold strategies, this many times it is tried.
 HEAVIER_START = 2.0
 # Lowering that load: the smallest step still tried, in decades. Small: with play the
-# friction-held branch can be steep (the ring sliding ~100 um per 2.5 % of load; docs/model.md);
-# 1/16 -> 1/256 took light cases over the 2 s bound from 1 to 0 of 200 without play, from 6 to
-# 3 (10 um) and 41 to 37 (100 um) of 50 with it.
+# friction-held branch can be steep (the ring sliding ~100 um per 2.5 % of load; docs/model.md).
 MIN_DECADE_STEP = 1.0 / 256.0
 # The friction of a light load with play is raised from a mobilisation load this many decades
 # above its own (each roller's friction then under 3 mu Q / (10^3 Q_m) of its load: barely
-# off the frictionless state it starts from); 6 tried: the same folds, more steps.
+# off the frictionless state it starts from).
 FRICTION_RAISE_DECADES = 3.0
 # Released tilts: the smallest share of the moment still tried in one step.
 MIN_MOMENT_STEP = 1.0 / 32.0
