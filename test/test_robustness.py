@@ -15,6 +15,7 @@
 """Every solve converges or says why, within a bound: seeded sweeps, light loads, chains."""
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -74,7 +75,9 @@ def test_light_loads_converge_in_milliseconds_of_work(paper_model, loads):
     r = paper_model.solve(LoadCase.from_components(**loads), options=SolverOptions(
         max_time_s=5.0))
     assert r.converged, r.status
-    assert r.evaluations <= 150
+    # (111-150 measured on an Intel CPU, 391 and 414 for My = 1 kN m on an AMD one: near a
+    # fold of its branch the path follows the last digits of the vector arithmetic.)
+    assert r.evaluations <= 500
     assert outer_ring_imbalance(paper_model, r) <= 1e-5
 
 
@@ -90,7 +93,9 @@ def test_light_loads_with_play_converge_from_a_heavier_load(loads, play):
     model = BearingModel(BearingConfig().with_overrides({'raceway_clearance_m': play}))
     r = model.solve(LoadCase.from_components(**loads), options=SolverOptions(max_time_s=5.0))
     assert r.converged, r.status
-    assert r.evaluations <= 150
+    # (111-150 measured on an Intel CPU, 391 and 414 for My = 1 kN m on an AMD one: near a
+    # fold of its branch the path follows the last digits of the vector arithmetic.)
+    assert r.evaluations <= 500
     # The rollers floating in the play hand their vanishing regularisation k_reg w (1e-3 N/mm
     # times their rest-pose motion) to the inner ring only: measured 0.036 N at 100 um and
     # 0.072 N at 200 um, up to 7e-5 of F_ref = 1 kN; 0.1 N is allowed beside 1e-5 F_ref.
@@ -131,12 +136,54 @@ def test_frictionless_light_loads_with_play_descend_the_energy():
                                                     {'raceway_clearance_m': 50e-6}))
 
 
-def _check_light_cases_with_play(indices, max_evaluations, config=None):
+# One whose continuation's corrector was once thrown hundreds of decades of friction off
+# (an overflow warning in the family's 10^t): its moves are now kept within reach of the arc,
+# and it goes on to the end (now 2 317 evaluations, ~2 s here).
+THROWN_CORRECTOR_CASE = 37
+
+
+def test_a_continuation_past_folds_keeps_its_corrector_in_reach():
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        _check_light_cases_with_play((THROWN_CORRECTOR_CASE,), max_evaluations=2 * 2317,
+                                     max_time_s=10.0)
+
+
+# Light loads with play whose friction raise ends short of the friction (both continuations
+# past the folds stop at their evaluation bound, folds.MAX_EVALUATIONS): they end at once with
+# the frictionless equilibrium, said so, instead of running to the time bound (3 192 and
+# 3 141 evaluations, under 2 s here; before, 10 s each at the CLI's bound). Near folds the
+# path follows the last digits: both ended at the bound before with the play given as 100e-6
+# and as 100 * 1e-6 m.
+FRICTIONLESS_FALLBACK_CASES = (35, 38)
+
+
+def test_light_loads_with_play_out_of_the_frictions_reach_return_the_frictionless_state():
+    config = BearingConfig().with_overrides({'raceway_clearance_m': 100e-6})
+    model, plain = BearingModel(config), BearingModel(config.with_overrides(
+        {'friction_coefficient': 0.0}))
+    cases = light_cases(max(FRICTIONLESS_FALLBACK_CASES) + 1)
+    options = SolverOptions(max_time_s=10.0)
+    for i in FRICTIONLESS_FALLBACK_CASES:
+        r = model.solve(cases[i], options=options)
+        assert r.status is SolveStatus.FRICTIONLESS and not r.converged, (i, r.status)
+        assert r.evaluations <= 2 * 3192, (i, r.evaluations)
+        # The frictionless model's own solve: the same state (one solver, one path).
+        reference = plain.solve(cases[i], options=options)
+        assert reference.converged
+        np.testing.assert_array_equal(r.displacement, reference.displacement)
+        np.testing.assert_array_equal(r.inner, reference.inner)
+        assert r.residual == reference.residual
+        f_ref = max(np.linalg.norm(cases[i].loads[:3]), 1e3)
+        assert outer_ring_imbalance(plain, r) <= 1e-5 + FLOATING_ROLLERS_N / f_ref, i
+
+
+def _check_light_cases_with_play(indices, max_evaluations, config=None, max_time_s=5.0):
     model = BearingModel(config or BearingConfig().with_overrides(
         {'raceway_clearance_m': 100e-6}))
     cases = light_cases(max(indices) + 1)
     for i in indices:
-        r = model.solve(cases[i], options=SolverOptions(max_time_s=5.0))
+        r = model.solve(cases[i], options=SolverOptions(max_time_s=max_time_s))
         assert r.converged, (i, r.status)
         assert r.evaluations <= max_evaluations, (i, r.evaluations)
         f_ref = max(np.linalg.norm(cases[i].loads[:3]), 1e3)

@@ -50,8 +50,14 @@ CORRECTOR_ITERATIONS = 12
 ROLLER_ITERATIONS = 50
 # The parameter derivative is a forward difference over this step of t.
 PARAMETER_STEP = 1e-6
-# At most this many points of the curve per continuation.
+# At most this many points of the curve, and this many whole-bearing evaluations, per
+# continuation (those that reached the end took up to ~1 500; the rest wandered on).
 MAX_POINTS = 400
+MAX_EVALUATIONS = 2000
+# A corrector move longer than this many arcs has left the neighbourhood the linearisation
+# holds in (a nearly singular bordered system): the arc is halved instead. Unbounded, such a
+# move sent t hundreds of decades off (an overflow in the family's 10^t).
+CORRECTOR_REACH = 4.0
 
 
 class _Point:
@@ -73,6 +79,8 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
     reached with FAST_FAILED; its iteration counts include the work along the curve.
     """
     spent = np.zeros(2, dtype=int)                        # ring and roller iterations
+    cm = rollers.contact
+    evaluated0 = cm.evaluated_rollers
     sc = scales(rollers, family(t_start)[0], free)
     idx = np.flatnonzero(free)
     scale = np.append(RING_STEP_LIMITS[idx], 1.0)        # (free DOFs, t) in like units
@@ -83,7 +91,8 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
     arc = FIRST_ARC
     for _ in range(MAX_POINTS):
         # (below t = 0 the curve heads back to where the continuation began, not past a fold)
-        if arc < MIN_ARC or point.t < 0.0 or opts.out_of_time(t0):
+        if arc < MIN_ARC or point.t < 0.0 or opts.out_of_time(t0) \
+                or cm.evaluated_rollers - evaluated0 > MAX_EVALUATIONS * rollers.geometry.n_total:
             break
         matrix, rates = _bordered(rollers, family, point, sc, idx)
         tangent = _tangent(matrix, scale, tangent)
@@ -189,6 +198,8 @@ def _corrected(rollers, family, point, rates, idx, sc, tangent, scale, arc, opts
             move = np.linalg.solve(np.vstack([matrix, tangent / scale]),
                                    np.append(rates[0][idx], (aim - here) @ tangent))
         except np.linalg.LinAlgError:
+            return None
+        if not np.linalg.norm(move / scale) <= CORRECTOR_REACH * arc:    # (NaN too)
             return None
         # Shorter while the ring residual grows more than FAST_GROWTH times (a roller entering
         # or leaving contact makes the full step overshoot), as in the fast path.

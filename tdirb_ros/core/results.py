@@ -68,6 +68,7 @@ class SolveStatus(enum.StrEnum):
     FAST_FAILED = 'fast_failed'
     UNRESOLVED_ROLLERS = 'unresolved_rollers'
     NO_STIFFNESS = 'no_stiffness'
+    FRICTIONLESS = 'frictionless'
 
     @property
     def converged(self) -> bool:
@@ -96,6 +97,9 @@ _STATUS_MESSAGES = {
     SolveStatus.NO_STIFFNESS: 'not converged: a free DOF has no stiffness at this load (too '
                               'few rollers loaded to hold it): prescribe it, e.g. y and tilt_x '
                               'of a single row loaded along x',
+    SolveStatus.FRICTIONLESS: 'not converged with friction: the state is the equilibrium of '
+                              'this light load without raceway friction (with play, the '
+                              'friction-held equilibria were out of its reach)',
 }
 
 

@@ -206,9 +206,21 @@ class BearingModel:
             elif q_m > 0.0:
                 # With friction it ended at a fold of its branch: solved without raceway
                 # friction, then with it.
-                raised = self._friction_raised(case, loads, free, delta, q_m, opts, t0, log)
+                raised, plain = self._friction_raised(case, loads, free, delta, q_m, opts, t0,
+                                                      log)
                 if raised is not None:
                     out = raised
+                elif plain is not None and not opts.out_of_time(t0):
+                    # Out of reach of the frictionless equilibrium, the friction-held states
+                    # were out of reach of the later strategies too (none reached one in the
+                    # sweeps; they ran to the time bound): that equilibrium is the answer,
+                    # said so.
+                    return dataclasses.replace(
+                        plain, status=SolveStatus.FRICTIONLESS, converged=False,
+                        iterations=int(log.spent[0]), roller_iterations=int(log.spent[1]),
+                        solve_time=time.perf_counter() - t0,
+                        evaluations=(self.contact.evaluated_rollers - evaluated0)
+                        / self.geometry.n_total)
         if self.geometry.clearance > 0.0 and not settled():
             # 2b. A bearing with play: with its tilts held from the play-closing cold start,
             # briefly; else solved without play, then the play opened.
@@ -364,8 +376,8 @@ class BearingModel:
         lets it; from there the friction comes in as the mobilisation load falls from
         FRICTION_RAISE_DECADES above the case's ``q_m``, each step a warm fast solve, halved
         when it fails; where that branch folds back too, along its curve past the fold
-        (:func:`.folds.past_folds`). Returns the converged attempt at ``q_m`` (in ``log``), or
-        None.
+        (:func:`.folds.past_folds`). Returns (the converged attempt at ``q_m`` (in ``log``)
+        or None, and the frictionless result when it converged, else None).
         """
         if self._twin is None:
             self._twin = BearingModel(dataclasses.replace(self.config,
@@ -373,17 +385,17 @@ class BearingModel:
         twin = self._twin
         left = opts.time_left(t0)
         if left is not None and left <= 0.0:
-            return None
+            return None, None
         evaluated0 = twin.contact.evaluated_rollers
         plain = twin.solve(case, options=dataclasses.replace(opts, max_time_s=left))
         self.contact.evaluated_rollers += twin.contact.evaluated_rollers - evaluated0
         log.spent += (plain.iterations, plain.roller_iterations)
         if not plain.converged:
-            return None
+            return None, None
         out = fast_newton(self.rollers, loads, free, plain.state.delta, plain.state.w, target,
                           opts)
         if log.add(out).status.converged:
-            return out
+            return out, plain
 
         def family(t):                  # the case with the friction raised by t decades
             return loads, self.contact.mobilised_friction(
@@ -396,7 +408,7 @@ class BearingModel:
         out = raised(plain.state, 0.0, 0.0)
         log.count(out)
         if not out.status.converged:
-            return None
+            return None, plain
         out, done = in_steps(out, FRICTION_RAISE_DECADES, MIN_DECADE_STEP, raised, log, opts,
                              t0)
         if done < FRICTION_RAISE_DECADES:
@@ -405,8 +417,8 @@ class BearingModel:
                              opts, t0)
             if not out.status.converged:
                 log.count(out)
-                return None
-        return log.add(out)
+                return None, plain
+        return log.add(out), plain
 
     def _lowered_load(self, loads, free, prescribed, target, opts, t0, log, factor):
         """
