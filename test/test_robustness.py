@@ -75,9 +75,7 @@ def test_light_loads_converge_in_milliseconds_of_work(paper_model, loads):
     r = paper_model.solve(LoadCase.from_components(**loads), options=SolverOptions(
         max_time_s=5.0))
     assert r.converged, r.status
-    # (111-150 measured on an Intel CPU, 391 and 414 for My = 1 kN m on an AMD one: near a
-    # fold of its branch the path follows the last digits of the vector arithmetic.)
-    assert r.evaluations <= 500
+    assert r.evaluations <= 150
     assert outer_ring_imbalance(paper_model, r) <= 1e-5
 
 
@@ -140,6 +138,20 @@ def test_frictionless_light_loads_with_play_descend_the_energy():
 # (an overflow warning in the family's 10^t): its moves are now kept within reach of the arc,
 # and it goes on to the end (now 2 317 evaluations, ~2 s here).
 THROWN_CORRECTOR_CASE = 37
+
+
+# Cold solves that stalled on an AMD CPU (each at the 2 s bound, 1 288 and 607 evaluations;
+# converged on an Intel one: the path follows the last digits): an edge roller of ~1 kN whose
+# couple is out of reach crawled in every roller solve of the nested Newton, the ring
+# residual too noisy for its line search. With its tilt held (newton.CRAWL_LOCK_BELOW) 100 and
+# 70 evaluations.
+CRAWLING_ROLLER_CASES = (('lundberg', 66), ('flat', 99))
+
+
+@pytest.mark.parametrize('crown, index', CRAWLING_ROLLER_CASES,
+                         ids=[crown for crown, _ in CRAWLING_ROLLER_CASES])
+def test_a_crawling_edge_roller_does_not_stall_the_nested_newton(crown, index):
+    _check_sweep({'crown_profile': crown}, [random_cases(index + 1, False)[index]])
 
 
 def test_a_continuation_past_folds_keeps_its_corrector_in_reach():

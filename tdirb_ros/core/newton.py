@@ -92,6 +92,11 @@ PLAY_SECANT_STEPS = 6
 NO_STIFFNESS_RATIO = 1e-9
 # Ring residual (scaled) below which rollers frozen at the slicing limit stay frozen.
 PERSISTENT_FREEZE_BELOW = 1e-4
+# Ring residual (scaled) below which the nested Newton's roller solves hold the tilt of any
+# roller that crawls with its couple out of reach (rollers.equilibrate): such a roller of
+# ~1 kN made the ring residual noisy and every line search fail at 9e-5 and 3e-3 (below
+# 1e-3 only, the second stayed).
+CRAWL_LOCK_BELOW = 1e-2
 # A rough run (a start for the fast path) gives up when after ROUGH_PATIENCE iterations the
 # ring residual has not fallen by a tenth: the solver then tries a better-posed start instead.
 ROUGH_PATIENCE = 12
@@ -451,7 +456,7 @@ def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOpti
         keep = held if err_hint < persist_freeze else (None, None)
         w_, ev_, ok_, frozen_, locked_, its_ = rollers.equilibrate(
             u, w_, tol, opts.max_roller_iterations, sc.load_floor, keep[0], keep[1],
-            SMALL_ROLLER_LOAD * sc.f_ref)
+            SMALL_ROLLER_LOAD * sc.f_ref, lock_crawling=err_hint < CRAWL_LOCK_BELOW)
         roller_its += its_
         r_g = loads + cm.ring_force(ev_)
         err_ = max_abs(r_g * sc.inverse)

@@ -50,6 +50,9 @@ ROLLER_TRUST_MAX = 64.0
 # Armijo halvings of a roller step before the roller tries its fallback direction, and as many
 # again before it is frozen at the slicing limit (fewer left edge rollers unconverged).
 MAX_HALVINGS = 12
+# Iterations before a crawling roller's tilt is held (with ``lock_crawling``): the first steps
+# of a roller after a ring step are allowed to be slow.
+CRAWL_AFTER = 5
 # Armijo sufficient-decrease factor of the roller and ring line searches.
 ARMIJO = 1e-4
 # Balancing a held tilt: roller iterations per trial tilt, doublings of the search for a
@@ -146,7 +149,7 @@ class RollerSolver:
 
     # ------------------------------------------------------------------ roller Newton
     def equilibrate(self, u, w, tol, max_iterations, load_floor=0.0, frozen=None,
-                    locked=None, lock_below=0.0, rs=None):
+                    locked=None, lock_below=0.0, rs=None, lock_crawling=False):
         """
         Damped Newton on all rollers at once for a fixed ring motion u.
 
@@ -158,7 +161,10 @@ class RollerSolver:
 
         When no descent is found along the Newton direction, a roller lighter than
         ``lock_below`` [N] gets its tilt held (``locked``: no moment equilibrium in reach) and
-        only its forces are balanced; a heavier one tries the active-set direction. Rollers in
+        only its forces are balanced; a heavier one tries the active-set direction. With
+        ``lock_crawling``, a roller of any load whose residual falls by less than half per
+        iteration (from CRAWL_AFTER on) and whose couple is out of reach gets its tilt held
+        too, as in the fast path: it would crawl for every iteration it is given. Rollers in
         ``frozen`` (n,) bool are left where they are; rollers on which no descent is found
         either way are added to it.
 
@@ -176,10 +182,19 @@ class RollerSolver:
         w = w.copy()
         ev = cm.evaluate(rs, u - w, w)
         trust = np.ones(n)
+        previous = None
         for it in range(max_iterations):
             err = self.error(ev, locked)
             load = ev.q_i + ev.q_o + ev.q_f
             active = (err > tol) & (load >= floor) & ~frozen
+            if lock_crawling and it >= CRAWL_AFTER:
+                crawling = np.flatnonzero(active & ~locked & (err > 0.5 * previous))
+                crawling = crawling[self.couple_out_of_reach(ev, crawling)]
+                if crawling.size:
+                    locked[crawling] = True
+                    err = self.error(ev, locked)
+                    active = (err > tol) & (load >= floor) & ~frozen
+            previous = err
             if not active.any():
                 return w, ev, True, frozen, locked, it
             idx = np.nonzero(active)[0]
