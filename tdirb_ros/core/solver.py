@@ -361,7 +361,8 @@ class BearingModel:
             with self.contact.clearance(to * play):
                 return self._cold_handoff(loads, free, delta, w, brief, t0)[0]
 
-        out, opened = in_steps(out, 1.0, MIN_PLAY_STEP, wider, log, opts, t0)
+        # (from half the play: the whole of it failed just now)
+        out, opened = in_steps(out, 1.0, MIN_PLAY_STEP, wider, log, opts, t0, first=0.5)
         if opened == 1.0:
             return out, None
         return None, self._play_predictor(out, loads, free, (1.0 - opened) * play)
