@@ -29,7 +29,7 @@ from tools.robustness import CELLS, light_cases, ONE_ROW_CELLS, outer_ring_imbal
 
 CASES_PER_CELL = 12
 # The worst cold solve of a sweep, in whole-bearing evaluations (machine-free), for every cell,
-# play included (the bench's 200-case cells: at most 251).
+# play included (the bench's 200-case cells: at most 273).
 MAX_EVALUATIONS = 300
 
 
