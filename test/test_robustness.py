@@ -22,7 +22,7 @@ import pytest
 
 from tdirb_ros.core import BearingConfig, BearingModel, load_config, LoadCase, SolverOptions, \
     SolveStatus
-from tdirb_ros.core import newton
+from tdirb_ros.core import newton, solver
 from tdirb_ros.core.attempts import AttemptLog, in_steps
 from tools.robustness import CELLS, light_cases, ONE_ROW_CELLS, outer_ring_imbalance, \
     PAIR_CELLS, pressed, random_cases, sweep
@@ -164,30 +164,56 @@ def test_a_continuation_past_folds_keeps_its_corrector_in_reach():
 # Light loads with play whose friction raise ends short of the friction (both continuations
 # past the folds stop at their evaluation bound, folds.MAX_EVALUATIONS): they end at once with
 # the frictionless equilibrium, said so, instead of running to the time bound (3 192 and
-# 3 141 evaluations, under 2 s here; before, 10 s each at the CLI's bound). Near folds the
-# path follows the last digits: both ended at the bound before with the play given as 100e-6
-# and as 100 * 1e-6 m.
+# 3 141 evaluations, under 2 s here; without the bound 9 000-11 000 and 10 s each at the
+# CLI's bound). Near folds the path follows the last digits (of the CPU's vector arithmetic
+# too), so a converged end is allowed as well; the bound and the frictionless state are not
+# left to chance.
 FRICTIONLESS_FALLBACK_CASES = (35, 38)
 
 
-def test_light_loads_with_play_out_of_the_frictions_reach_return_the_frictionless_state():
-    config = BearingConfig().with_overrides({'raceway_clearance_m': 100e-6})
-    model, plain = BearingModel(config), BearingModel(config.with_overrides(
-        {'friction_coefficient': 0.0}))
-    cases = light_cases(max(FRICTIONLESS_FALLBACK_CASES) + 1)
+def test_light_loads_with_play_out_of_the_frictions_reach_end_at_once():
+    model, plain, cases = _fallback_models()
+    options = SolverOptions(max_time_s=10.0)
+    for i in FRICTIONLESS_FALLBACK_CASES:
+        r = model.solve(cases[i], options=options)
+        assert r.converged or r.status is SolveStatus.FRICTIONLESS, (i, r.status)
+        assert r.evaluations <= 2 * 3192, (i, r.evaluations)
+        if not r.converged:
+            _check_frictionless_state(plain, cases[i], r, options)
+
+
+def test_a_friction_raise_that_ends_short_returns_the_frictionless_state(monkeypatch):
+    # The raise made to end short by construction: in whole decades only, and its
+    # continuation past the folds ending where it starts.
+    def ends_short(rollers, family, free, start, *args):
+        return start._replace(status=SolveStatus.FAST_FAILED)
+
+    monkeypatch.setattr(solver, 'MIN_DECADE_STEP', 1.0)
+    monkeypatch.setattr(solver, 'past_folds', ends_short)
+    model, plain, cases = _fallback_models()
     options = SolverOptions(max_time_s=10.0)
     for i in FRICTIONLESS_FALLBACK_CASES:
         r = model.solve(cases[i], options=options)
         assert r.status is SolveStatus.FRICTIONLESS and not r.converged, (i, r.status)
-        assert r.evaluations <= 2 * 3192, (i, r.evaluations)
-        # The frictionless model's own solve: the same state (one solver, one path).
-        reference = plain.solve(cases[i], options=options)
-        assert reference.converged
-        np.testing.assert_array_equal(r.displacement, reference.displacement)
-        np.testing.assert_array_equal(r.inner, reference.inner)
-        assert r.residual == reference.residual
-        f_ref = max(np.linalg.norm(cases[i].loads[:3]), 1e3)
-        assert outer_ring_imbalance(plain, r) <= 1e-5 + FLOATING_ROLLERS_N / f_ref, i
+        assert 'without raceway friction' in r.status.message
+        _check_frictionless_state(plain, cases[i], r, options)
+
+
+def _fallback_models():
+    config = BearingConfig().with_overrides({'raceway_clearance_m': 100e-6})
+    return BearingModel(config), BearingModel(config.with_overrides(
+        {'friction_coefficient': 0.0})), light_cases(max(FRICTIONLESS_FALLBACK_CASES) + 1)
+
+
+def _check_frictionless_state(plain, case, r, options):
+    # The frictionless model's own solve: the same state (one solver, one path).
+    reference = plain.solve(case, options=options)
+    assert reference.converged
+    np.testing.assert_array_equal(r.displacement, reference.displacement)
+    np.testing.assert_array_equal(r.inner, reference.inner)
+    assert r.residual == reference.residual
+    f_ref = max(np.linalg.norm(case.loads[:3]), 1e3)
+    assert outer_ring_imbalance(plain, r) <= 1e-5 + FLOATING_ROLLERS_N / f_ref
 
 
 def _check_light_cases_with_play(indices, max_evaluations, config=None, max_time_s=5.0):

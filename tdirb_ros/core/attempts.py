@@ -36,7 +36,8 @@ def in_steps(out, total, min_step, attempt, log, opts, t0, first=1.0):
     Each step is ``attempt(last converged, from, to)``, the first ``first`` long; it doubles
     (to at most 1) after a success and halves after a failure, down to ``min_step``, and again
     while it would still reach the ``to`` that failed (a step cut short by ``total`` would be
-    the same attempt again); the time bound stops it. Returns (the last converged attempt, how far it got).
+    the same attempt again); the time bound stops it. Returns (the last converged attempt, how
+    far it got).
     """
     done, step = 0.0, first
     while done < total and step >= min_step:
