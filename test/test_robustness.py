@@ -128,6 +128,20 @@ def test_light_loads_with_play_whose_friction_raise_folds_go_past_the_fold():
 FRICTIONLESS_PLAY_CASES = (42, 48)
 
 
+# One of them whose nested Newton stalls at a ring residual of ~1.5e-4 with frozen edge
+# rollers (each carrying ~0.1 N of a 3 N load): it gives up after ten iterations without
+# progress (newton.STALL_EXIT_SPAN) and the fast path finishes it (now 1 359 evaluations; at
+# the 2 s bound before).
+STALLED_FRICTIONLESS_CASE = 11
+
+
+def test_a_stalled_nested_newton_is_finished_by_the_fast_path():
+    _check_light_cases_with_play((STALLED_FRICTIONLESS_CASE,), max_evaluations=2 * 1359,
+                                 config=load_config('trb_pair_example',
+                                                    {'raceway_clearance_m': 50e-6}),
+                                 max_time_s=10.0)
+
+
 def test_frictionless_light_loads_with_play_descend_the_energy():
     _check_light_cases_with_play(FRICTIONLESS_PLAY_CASES, max_evaluations=2 * 809,
                                  config=load_config('trb_pair_example',

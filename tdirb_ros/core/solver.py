@@ -50,7 +50,7 @@ from .linalg import solve_batched
 from .loadcase import InputError, LoadCase, SolverOptions
 from .newton import (cold_start, continuation, fast_newton, FAST_ROLLER_REACH, joint_step,
                      load_measure, nested_newton, PERSISTENT_FREEZE_BELOW, RING_STEP_LIMITS,
-                     scales, stiffless_dof)
+                     scales, STALL_BELOW, stiffless_dof)
 from .results import build_result, SolveResult, SolveState, SolveStatus, WarmCache
 from .rollers import clip_to_ring, RollerSolver
 from .units import DISPLACEMENT_TO_INTERNAL, LOAD_TO_INTERNAL
@@ -201,8 +201,8 @@ class BearingModel:
                 # Without friction it crept: the energy is convex, and the nested Newton with
                 # every trial's rollers balanced exactly descends it from the cold start that
                 # takes up the play.
-                out = log.add(nested_newton(self.rollers, loads, free, *cold, opts, t0,
-                                            PERSISTENT_FREEZE_BELOW, exact_rollers=True))
+                out = self._nested(loads, free, cold, PERSISTENT_FREEZE_BELOW, delta, opts,
+                                   t0, log, exact_rollers=True)[0]
             elif q_m > 0.0:
                 # With friction it ended at a fold of its branch: solved without raceway
                 # friction, then with it.
@@ -279,19 +279,21 @@ class BearingModel:
         return build_result(self.contact, case, out, int(spent[0]), int(spent[1]),
                             time.perf_counter() - t0, evaluations, cache)
 
-    def _nested(self, loads, free, start_state, persist, target, opts, t0, log):
+    def _nested(self, loads, free, start_state, persist, target, opts, t0, log,
+                exact_rollers=False):
         """
         Nested Newton from ``start_state``, finished by the fast path where rollers are left.
 
-        A ring the nested Newton balances whose rollers are not, the fast path finishes: it
-        can hold a tilt or accept edge rollers within their budget.
+        A ring the nested Newton nearly balances whose rollers are not (held or frozen edge
+        rollers stall it), the fast path finishes: it can hold a tilt or accept edge rollers
+        within their budget.
 
         Returns (the attempt, the lowest ring residual of the nested run).
         """
         out = log.add(nested_newton(self.rollers, loads, free, *start_state, opts, t0,
-                                    persist))
+                                    persist, exact_rollers=exact_rollers))
         lowest = out.lowest
-        if not out.status.converged and out.residual < opts.stall_tolerance:
+        if not out.status.converged and out.residual < STALL_BELOW:
             out = log.add(fast_newton(self.rollers, loads, free, out.delta, out.w, target,
                                       opts, out.evaluation))
         return out, lowest
