@@ -55,8 +55,8 @@ PARAMETER_STEP = 1e-6
 MAX_POINTS = 400
 MAX_EVALUATIONS = 2000
 # A corrector move longer than this many arcs has left the neighbourhood the linearisation
-# holds in (a nearly singular bordered system): the arc is halved instead. Unbounded, such a
-# move sent t hundreds of decades off (an overflow in the family's 10^t).
+# holds in (a nearly singular bordered system; it can send t hundreds of decades off): the
+# arc is halved instead.
 CORRECTOR_REACH = 4.0
 
 

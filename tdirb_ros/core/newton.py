@@ -96,9 +96,8 @@ NO_STIFFNESS_RATIO = 1e-9
 # Ring residual (scaled) below which rollers frozen at the slicing limit stay frozen.
 PERSISTENT_FREEZE_BELOW = 1e-4
 # Ring residual (scaled) below which the nested Newton's roller solves hold the tilt of any
-# roller that crawls with its couple out of reach (rollers.equilibrate): such a roller of
-# ~1 kN made the ring residual noisy and every line search fail at 9e-5 and 3e-3 (below
-# 1e-3 only, the second stayed).
+# roller that crawls with its couple out of reach (rollers.equilibrate): one that crawls
+# leaves the ring residual too noisy for the line search to accept any step.
 CRAWL_LOCK_BELOW = 1e-2
 # A rough run (a start for the fast path) gives up when after ROUGH_PATIENCE iterations the
 # ring residual has not fallen by a tenth: the solver then tries a better-posed start instead.
