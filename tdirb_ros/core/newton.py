@@ -314,14 +314,12 @@ def fast_newton(rollers: RollerSolver, loads, free, delta, w, target, opts: Solv
         # carry the friction couple has no moment equilibrium in reach: hold its tilt and
         # balance its forces only.
         if it >= LOCK_AFTER and err < LOCK_BELOW:
-            lock = (load >= sc.load_floor) \
-                & (roller_err > sc.roller_tolerance) & (roller_err > 0.5 * previous_err) \
-                & ~locked
+            lock = rollers.crawling(ev, (load >= sc.load_floor)
+                                    & (roller_err > sc.roller_tolerance) & ~locked,
+                                    roller_err, previous_err)
             if lock.any():
-                lock[lock] = rollers.couple_out_of_reach(ev, np.nonzero(lock)[0])
-                if lock.any():
-                    locked |= lock
-                    roller_err = rollers.error(ev, locked)
+                locked |= lock
+                roller_err = rollers.error(ev, locked)
         previous_err = roller_err
         unconverged = (roller_err > sc.roller_tolerance) & (load >= sc.load_floor)
         small = unconverged & (load < small_load)

@@ -53,6 +53,8 @@ MAX_HALVINGS = 12
 # Iterations before a crawling roller's tilt is held (with ``lock_crawling``): the first steps
 # of a roller after a ring step are allowed to be slow.
 CRAWL_AFTER = 5
+# A roller crawls when an iteration leaves more than this share of its residual.
+CRAWL_RATIO = 0.5
 # Armijo sufficient-decrease factor of the roller and ring line searches.
 ARMIJO = 1e-4
 # Balancing a held tilt: roller iterations per trial tilt, doublings of the search for a
@@ -147,6 +149,19 @@ class RollerSolver:
                                self.contact.mobilised(ev.q_o[idx]))
         return span < 2.0 * g.mu * mobilised * g.h_d
 
+    def crawling(self, ev: Evaluation, candidates, err, previous):
+        """
+        Which of the ``candidates`` (n,) bool crawl without a moment equilibrium in reach.
+
+        A roller crawls when its residual ``err`` kept more than CRAWL_RATIO of ``previous``
+        (both (n,)); one whose couple is out of reach too (:meth:`couple_out_of_reach`) would
+        crawl for every iteration it is given: its tilt is to be held. Returns (n,) bool.
+        """
+        crawl = candidates & (err > CRAWL_RATIO * previous)
+        if crawl.any():
+            crawl[crawl] = self.couple_out_of_reach(ev, np.nonzero(crawl)[0])
+        return crawl
+
     # ------------------------------------------------------------------ roller Newton
     def equilibrate(self, u, w, tol, max_iterations, load_floor=0.0, frozen=None,
                     locked=None, lock_below=0.0, rs=None, lock_crawling=False):
@@ -188,10 +203,9 @@ class RollerSolver:
             load = ev.q_i + ev.q_o + ev.q_f
             active = (err > tol) & (load >= floor) & ~frozen
             if lock_crawling and it >= CRAWL_AFTER:
-                crawling = np.flatnonzero(active & ~locked & (err > 0.5 * previous))
-                crawling = crawling[self.couple_out_of_reach(ev, crawling)]
-                if crawling.size:
-                    locked[crawling] = True
+                crawling = self.crawling(ev, active & ~locked, err, previous)
+                if crawling.any():
+                    locked |= crawling
                     err = self.error(ev, locked)
                     active = (err > tol) & (load >= floor) & ~frozen
             previous = err

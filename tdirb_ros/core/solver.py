@@ -149,6 +149,10 @@ class BearingModel:
     def _solve(self, case, start, opts, t0, loads, q_m) -> SolveResult:
         """Run the strategies of :meth:`solve` (the friction mobilisation ``q_m`` is set)."""
         evaluated0 = self.contact.evaluated_rollers
+
+        def evaluations():              # whole-bearing evaluations this solve cost so far
+            return (self.contact.evaluated_rollers - evaluated0) / self.geometry.n_total
+
         free = case.free
         prescribed = np.array([0.0 if p is None else p for p in case.prescribed]) \
             * DISPLACEMENT_TO_INTERNAL
@@ -218,9 +222,7 @@ class BearingModel:
                     return dataclasses.replace(
                         plain, status=SolveStatus.FRICTIONLESS, converged=False,
                         iterations=int(log.spent[0]), roller_iterations=int(log.spent[1]),
-                        solve_time=time.perf_counter() - t0,
-                        evaluations=(self.contact.evaluated_rollers - evaluated0)
-                        / self.geometry.n_total)
+                        solve_time=time.perf_counter() - t0, evaluations=evaluations())
         if self.geometry.clearance > 0.0 and not settled():
             # 2b. A bearing with play: with its tilts held from the play-closing cold start,
             # briefly; else solved without play, then the play opened.
@@ -275,9 +277,8 @@ class BearingModel:
             out = out._replace(status=SolveStatus.NO_STIFFNESS)
         spent = log.spent
         cache = WarmCache(self.geometry, out.evaluation, loads, free, out.delta.copy(), q_m)
-        evaluations = (self.contact.evaluated_rollers - evaluated0) / self.geometry.n_total
         return build_result(self.contact, case, out, int(spent[0]), int(spent[1]),
-                            time.perf_counter() - t0, evaluations, cache)
+                            time.perf_counter() - t0, evaluations(), cache)
 
     def _nested(self, loads, free, start_state, persist, target, opts, t0, log,
                 exact_rollers=False):
