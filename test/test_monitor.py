@@ -16,6 +16,7 @@
 
 from pathlib import Path
 
+from conftest import RUNAWAY_S
 import numpy as np
 import pytest
 from tdirb_ros.health import ERROR, OK, row_statuses, WARN
@@ -144,7 +145,9 @@ def test_tilt_source_wrench_decides_at_once_and_the_queue_is_bounded():
 @pytest.fixture(scope='module')
 def core_for(paper_model):
     def make(**settings):
-        return MonitorCore(paper_model, MonitorSettings(**settings))
+        # (time for a cold solve on a slow machine: these tests expect results)
+        return MonitorCore(paper_model, MonitorSettings(**{'max_solve_time': RUNAWAY_S,
+                                                           **settings}))
     return make
 
 
@@ -253,7 +256,8 @@ def test_the_life_status_of_a_stream(paper_model):
     life = StreamLife(paper_model, MonitorSettings())
     status = life.status('/m', 'hw')                   # nothing seen yet: no error
     assert status.level == OK and dict(status.values)['damage'] == '0'
-    core = MonitorCore(paper_model, MonitorSettings(tilt_source='wrench'))
+    core = MonitorCore(paper_model, MonitorSettings(tilt_source='wrench',
+                                                    max_solve_time=RUNAWAY_S))
     for k in range(5):
         core.process(_wrench(50 * k), None)
     values = dict(core.life.status('/m', 'hw').values)
@@ -273,7 +277,7 @@ def test_bad_or_stale_speed_counts_no_damage_and_keeps_what_was_counted(paper_mo
                                twist=NS(angular=NS(x=0.0, y=0.0, z=omega))))
 
     core = MonitorCore(paper_model, MonitorSettings(tilt_source='wrench', speed_source='topic',
-                                                    speed_timeout=0.2))
+                                                    speed_timeout=0.2, max_solve_time=RUNAWAY_S))
     core.life.add_speed(twist(0, 1.27))
     for k in range(3):
         core.process(_wrench(50 * k), None)

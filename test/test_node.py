@@ -28,6 +28,7 @@ import subprocess
 import sys
 import time
 
+from conftest import RUNAWAY_S
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 import numpy as np
@@ -93,8 +94,10 @@ def ros():
 
     def make(**params):
         # Most tests look at the statuses of each wrench; the windowed /diagnostics of the
-        # default diagnostics_period has tests of its own.
-        params = {'diagnostics_period': 0.0, **params}
+        # default diagnostics_period has tests of its own. The tests expect results: a cold
+        # solve gets the time it needs on a slow or loaded machine (the default 50 ms budget
+        # would rightly end it time_limit).
+        params = {'diagnostics_period': 0.0, 'max_solve_time': RUNAWAY_S, **params}
         ns = f'tdirb_test_{os.getpid()}_{next(_NS)}'
         node = BearingMonitorNode(context=ctx, namespace=ns, parameter_overrides=[
             Parameter(k, value=v) for k, v in params.items()])
@@ -136,14 +139,8 @@ def values(status):
     return {kv.key: kv.value for kv in status.values}
 
 
-# Tests that compare values with the core's unbounded solve give the node the time for it:
-# under a loaded CI machine a cold solve can exceed the default 50 ms budget (then the node
-# rightly reports time_limit, which test_levels / the burst tests cover).
-COMPARE = {'max_solve_time': 5.0}
-
-
 def test_outputs_equal_the_core_solve(ros, paper_model):
-    executor, node, probe = ros(**COMPARE)
+    executor, node, probe = ros()
     probe.send_tilt(T0_NS + 5_000_000, 0.0, 2e-3)
     spin_until(executor, lambda: node.pairer.samples, 5.0)
     probe.send_wrench(T0_NS, mx=1e3, my=2e3, mz=3.9e6)
@@ -192,7 +189,7 @@ def test_a_wrench_waits_for_a_trailing_misalignment(ros):
 
 
 def test_tilt_source_wrench_applies_the_moments(ros, paper_model):
-    executor, node, probe = ros(tilt_source='wrench', **COMPARE)
+    executor, node, probe = ros(tilt_source='wrench')
     probe.send_tilt(T0_NS, 0.0, 2e-3)
     probe.send_wrench(T0_NS, my=246e3)
     assert spin_until(executor, lambda: probe.outer)
