@@ -68,6 +68,10 @@ def _add_time_bound(p: argparse.ArgumentParser) -> None:
                    metavar='S', help='wall-clock bound of one solve [s]; a solve that hits it '
                                      'returns its best state with status time_limit (default '
                                      '%(default)s)')
+    p.add_argument('--max-evaluations', type=_finite_float, default=None, metavar='N',
+                   help='work bound of one solve in whole-bearing evaluations, the same on '
+                        'every machine (the results report theirs); a solve that hits it '
+                        'returns its best state with status evaluation_limit (default: none)')
 
 
 class _Parser(argparse.ArgumentParser):

@@ -24,7 +24,7 @@ import pytest
 from tdirb_ros.core import BearingConfig, BearingModel, load_config, LoadCase, SolverOptions, \
     SolveStatus
 from tdirb_ros.core import newton, solver
-from tdirb_ros.core.attempts import AttemptLog, in_steps
+from tdirb_ros.core.attempts import AttemptLog, Bounds, in_steps
 from tools.robustness import CELLS, light_cases, ONE_ROW_CELLS, outer_ring_imbalance, \
     PAIR_CELLS, pressed, random_cases, sweep
 
@@ -58,7 +58,7 @@ def test_seeded_light_combined_loads_without_play():
 
 
 def _check_sweep(overrides, cases, preset=None):
-    stats = sweep(overrides, cases, max_time_s=RUNAWAY_S, preset=preset)
+    stats = sweep(overrides, cases, preset=preset)
     assert stats.failed == 0, stats.statuses
     # The outer-ring check (C5) holds on every solve: 1e-5 of F_ref.
     assert max(stats.imbalance) <= 1e-5
@@ -357,6 +357,20 @@ def test_a_solve_out_of_time_returns_its_best_state_saying_so(paper_model):
     assert math.isfinite(r.residual) and r.residual > 0.0
 
 
+def test_a_solve_out_of_work_ends_at_the_same_state_on_any_machine():
+    # A light load with play takes hundreds of evaluations (the twin's among them); a work
+    # bound of 50 ends it there, where the wall clock would end it wherever the machine is.
+    model = BearingModel(BearingConfig().with_overrides({'raceway_clearance_m': 100e-6}))
+    case = light_cases(THROWN_CORRECTOR_CASE + 1)[THROWN_CORRECTOR_CASE]
+    first, again = (model.solve(case, options=SolverOptions(max_evaluations=50.0))
+                    for _ in range(2))
+    assert first.status is SolveStatus.EVALUATION_LIMIT and not first.converged
+    assert 'evaluation limit' in first.status.message
+    assert first.evaluations > 50.0 and math.isfinite(first.residual)
+    assert (again.evaluations, again.residual) == (first.evaluations, first.residual)
+    np.testing.assert_array_equal(again.displacement, first.displacement)
+
+
 def test_a_failed_continuation_step_is_never_tried_again_unchanged():
     # A step cut short by the total (here 0.044 of 1) once failed five times over, unchanged.
     tried = []
@@ -369,7 +383,8 @@ def test_a_failed_continuation_step_is_never_tried_again_unchanged():
     start = newton.Attempt(np.zeros(5), np.zeros((1, 3)), SolveStatus.CONVERGED, 0, 0, 0.0,
                            None)
     log = AttemptLog(np.zeros(5), np.ones(5, dtype=bool))
-    out, reached = in_steps(start, 0.044, 1.0 / 64.0, attempt, log, SolverOptions(), 0.0)
+    out, reached = in_steps(start, 0.044, 1.0 / 64.0, attempt, log,
+                            Bounds(SolverOptions(), lambda: 0.0))
     assert reached == pytest.approx(0.044)
     assert len(tried) == len(set(tried))
     assert tried[:3] == [(0.0, 0.044), (0.0, 0.03125), (0.0, 0.015625)]

@@ -145,10 +145,10 @@ def _life_section(model):
 
 def _robustness_section(cases_per_cell=200):
     """Cold solves of seeded random cases for every setting (tools/robustness.py)."""
-    from .robustness import MAX_TIME_S, table
+    from .robustness import MAX_EVALUATIONS, table
     steal = StealMeter()
     return ['', f'## Robustness (cold solves, {cases_per_cell} seeded cases per cell, '
-            f'{MAX_TIME_S:g} s bound per solve)', '',
+            f'a bound of {MAX_EVALUATIONS:g} evaluations per solve)', '',
             'Loads: Fx U(100, 1500) kN, Fy U(+-300) kN, Fz U(+-800) kN; free tilt with |M| <= '
             '400 kN m or prescribed |tilt| <= 4 mrad, in a random direction '
             '(`python -m tools.robustness -n N`); the one-row TRB with its tilts prescribed and '

@@ -37,8 +37,10 @@ import numpy as np
 from tdirb_ros.core import BearingConfig, BearingModel, load_config, LoadCase, SolverOptions
 
 SEED = 20261215
-# Wall-clock bound of one solve in the sweeps: a solve that needs more is a failure to report.
-MAX_TIME_S = 2.0
+# Work bound of one solve in the sweeps, in whole-bearing evaluations: a solve that needs more
+# is a failure to report. Machine-free, so that the table is the same on any machine (this
+# VM's speed has varied 5x); ten times the worst cold solve wanted (300).
+MAX_EVALUATIONS = 3000.0
 CELLS: Tuple[Tuple[str, Dict], ...] = (
     ('defaults', {}),
     ('friction 0', {'friction_coefficient': 0.0}),
@@ -73,7 +75,7 @@ CRB_CELLS: Tuple[Tuple[str, Dict], ...] = tuple(
 
 
 # Light combined loads (light_cases), every DOF free: without play, and with play, where
-# some of them do not converge yet (fewer cases: each failure costs the 2 s bound); the
+# some of them do not converge yet (fewer cases: each failure costs the whole bound); the
 # frictionless TRB pair too (some of its light loads with play fail without any friction).
 LIGHT_CELLS: Tuple[Tuple[str, Dict, int, Optional[str]], ...] = (
     ('light loads 1 N-10 kN', {}, 1, None),
@@ -176,12 +178,11 @@ def outer_ring_imbalance(model: BearingModel, result) -> float:
     return float(np.max(np.abs((result.outer_ring_reaction - result.load) * scale))) / f_ref
 
 
-def sweep(overrides: Dict, cases: List[LoadCase], max_time_s: float = MAX_TIME_S,
-          preset: Optional[str] = None) -> CellStats:
+def sweep(overrides: Dict, cases: List[LoadCase], preset: Optional[str] = None) -> CellStats:
     """Solve every case cold on a model with ``overrides`` (of ``preset``); return the stats."""
     model = BearingModel(load_config(preset, overrides))
     stats = CellStats()
-    options = SolverOptions(max_time_s=max_time_s)
+    options = SolverOptions(max_evaluations=MAX_EVALUATIONS)
     for case in cases:
         result = model.solve(case, options=options)
         stats.statuses.append(str(result.status))

@@ -13,35 +13,81 @@
 # limitations under the License.
 
 """
-What one solve tries: the log of its attempts, and the stepping continuation they use.
+What one solve tries: its bounds, the log of its attempts, and the stepping continuation.
 
-:class:`AttemptLog` keeps the work of every strategy of a solve and the attempts that ended
-at its case, so that the best of them is returned; :func:`in_steps` carries a solution to
-another problem (a wider play, a lower load, released tilts) in adaptive steps.
+:class:`Bounds` is what a solve may still spend (time and work); :class:`AttemptLog` keeps the
+work of every strategy of a solve and the attempts that ended at its case, so that the best of
+them is returned; :func:`in_steps` carries a solution to another problem (a wider play, a
+lower load, released tilts) in adaptive steps.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import time
+from typing import Callable, Optional
 
 import numpy as np
 
+from .loadcase import SolverOptions
 from .results import SolveStatus
 
 
-def in_steps(out, total, min_step, attempt, log, opts, t0, first=1.0):
+class Bounds:
+    """
+    What one solve may still spend: wall-clock time and work, from ``SolverOptions``.
+
+    The work is the model's own count of whole-bearing evaluations (``evaluations()``), so a
+    work bound ends a solve at the same point on every machine.
+    """
+
+    def __init__(self, opts: SolverOptions, evaluations: Callable[[], float]):
+        self.max_time_s, self.max_evaluations = opts.max_time_s, opts.max_evaluations
+        self._evaluations = evaluations
+        self._e0 = evaluations()
+        self._t0 = time.perf_counter()
+
+    def elapsed(self) -> float:
+        """Return the seconds since the solve began."""
+        return time.perf_counter() - self._t0
+
+    def spent(self) -> float:
+        """Return the whole-bearing evaluations since the solve began."""
+        return self._evaluations() - self._e0
+
+    def ended(self) -> Optional[SolveStatus]:
+        """Return TIME_LIMIT or EVALUATION_LIMIT once a bound is used up, else None."""
+        if self.max_time_s is not None and self.elapsed() > self.max_time_s:
+            return SolveStatus.TIME_LIMIT
+        if self.max_evaluations is not None and self.spent() > self.max_evaluations:
+            return SolveStatus.EVALUATION_LIMIT
+        return None
+
+    def left(self, opts: SolverOptions) -> Optional[SolverOptions]:
+        """Return ``opts`` bounded by the time and work that remain (None: nothing remains)."""
+        if self.ended():
+            return None
+        return dataclasses.replace(
+            opts,
+            max_time_s=None if self.max_time_s is None else self.max_time_s - self.elapsed(),
+            max_evaluations=None if self.max_evaluations is None
+            else self.max_evaluations - self.spent())
+
+
+def in_steps(out, total, min_step, attempt, log, bounds, first=1.0):
     """
     Carry the solution ``out`` from 0 to ``total`` in adaptive steps (a continuation).
 
     Each step is ``attempt(last converged, from, to)``, the first ``first`` long; it doubles
     (to at most 1) after a success and halves after a failure, down to ``min_step``, and again
     while it would still reach the ``to`` that failed (a step cut short by ``total`` would be
-    the same attempt again); the time bound stops it. Returns (the last converged attempt, how
+    the same attempt again); the solve's bounds stop it. Returns (the last converged attempt, how
     far it got).
     """
     done, step = 0.0, first
     while done < total and step >= min_step:
-        if opts.out_of_time(t0):
+        if bounds.ended():
             break
         to = min(total, done + step)
         trial = attempt(out, done, to)

@@ -70,7 +70,7 @@ class _Point:
 
 
 def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: float, opts,
-               t0) -> Attempt:
+               bounds) -> Attempt:
     """
     Continue the solution ``start`` at ``t_start`` along its curve to ``t_end``.
 
@@ -91,7 +91,7 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
     arc = FIRST_ARC
     for _ in range(MAX_POINTS):
         # (below t = 0 the curve heads back to where the continuation began, not past a fold)
-        if arc < MIN_ARC or point.t < 0.0 or opts.out_of_time(t0) \
+        if arc < MIN_ARC or point.t < 0.0 or bounds.ended() \
                 or cm.evaluated_rollers - evaluated0 > MAX_EVALUATIONS * rollers.geometry.n_total:
             break
         matrix, rates = _bordered(rollers, family, point, sc, idx)
@@ -110,7 +110,7 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
             arc = 0.5 * ahead
             continue
         found = _corrected(rollers, family, point, rates, idx, sc, tangent, scale, arc, opts,
-                           t0, spent)
+                           bounds, spent)
         if found is None:
             arc *= 0.5
         else:
@@ -180,7 +180,7 @@ def _predicted(rollers, point, rates, idx, move):
     return delta, settled_rollers(rollers, point.ev, rollers.contact.u(delta), point.w + d_w)
 
 
-def _corrected(rollers, family, point, rates, idx, sc, tangent, scale, arc, opts, t0, spent):
+def _corrected(rollers, family, point, rates, idx, sc, tangent, scale, arc, opts, bounds, spent):
     """Return the point of the curve at ``arc`` along ``tangent`` from ``point``, or None."""
     aim = np.append(point.delta[idx], point.t) / scale + arc * tangent
     delta, w = _predicted(rollers, point, rates, idx, arc * tangent * scale)
@@ -189,7 +189,7 @@ def _corrected(rollers, family, point, rates, idx, sc, tangent, scale, arc, opts
     for _ in range(CORRECTOR_ITERATIONS):
         if trial.err < CORRECTOR_TOLERANCE:
             return trial
-        if opts.out_of_time(t0):
+        if bounds.ended():
             return None
         spent[0] += 1
         matrix, rates = _bordered(rollers, family, trial, sc, idx)

@@ -21,7 +21,6 @@ Everything here is SI; the solver converts to its internal units in one place (:
 from __future__ import annotations
 
 from dataclasses import dataclass
-import time
 from typing import Optional
 
 import numpy as np
@@ -99,12 +98,6 @@ class SolverOptions:
     stall_tolerance: float = 1e-5     # accepted when the iteration stalls below this
     max_roller_iterations: int = 40   # per roller solve
     max_time_s: Optional[float] = None  # wall-clock budget; None = unbounded time
-
-    def time_left(self, t0: float) -> Optional[float]:
-        """Return the seconds left to a solve that began at ``t0`` (perf_counter), or None."""
-        return None if self.max_time_s is None else self.max_time_s - (time.perf_counter() - t0)
-
-    def out_of_time(self, t0: float) -> bool:
-        """Return whether a solve that began at ``t0`` (perf_counter) has used its budget."""
-        left = self.time_left(t0)
-        return left is not None and left < 0.0
+    # Work budget in whole-bearing evaluations (SolveResult.evaluations): ends a solve at the
+    # same point on every machine, unlike the wall clock. None = unbounded.
+    max_evaluations: Optional[float] = None

@@ -427,7 +427,7 @@ def continuation(rollers: RollerSolver, loads, target, free, delta, w, cache, op
     return out._replace(iterations=its, roller_iterations=its)
 
 
-def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOptions, t0,
+def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOptions, bounds,
                   persist_freeze=0.0, rough=False, exact_rollers=False) -> Attempt:
     """
     Outer Newton on the free ring DOFs with the condensed tangent, rollers balanced inside.
@@ -492,8 +492,9 @@ def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOpti
                 rough and iteration >= ROUGH_PATIENCE and err > ROUGH_PROGRESS * history[0]):
             status = SolveStatus.MAX_ITERATIONS     # (a rough start that creeps: give up)
             break
-        if opts.out_of_time(t0):
-            status = SolveStatus.TIME_LIMIT
+        ended = bounds.ended()
+        if ended:
+            status = ended                          # (TIME_LIMIT or EVALUATION_LIMIT)
             break
         iteration += 1
         step, dw, du, limited = joint_step(rollers, ev, r_g, free, sc.ring,

@@ -66,6 +66,7 @@ class SolveStatus(enum.StrEnum):
     STALLED = 'stalled'
     ROLLERS_NOT_CONVERGED = 'rollers_not_converged'
     TIME_LIMIT = 'time_limit'
+    EVALUATION_LIMIT = 'evaluation_limit'
     FAST_FAILED = 'fast_failed'
     UNRESOLVED_ROLLERS = 'unresolved_rollers'
     NO_STIFFNESS = 'no_stiffness'
@@ -93,6 +94,8 @@ _STATUS_MESSAGES = {
     SolveStatus.ROLLERS_NOT_CONVERGED: 'not converged: the ring balanced, but some rollers '
                                        'did not within the iteration limit',
     SolveStatus.TIME_LIMIT: 'not converged: the time limit was reached',
+    SolveStatus.EVALUATION_LIMIT: 'not converged: the evaluation limit (max_evaluations) was '
+                                  'reached',
     SolveStatus.FAST_FAILED: 'not converged: the fast path gave up and nothing ran after it',
     SolveStatus.UNRESOLVED_ROLLERS: 'not converged: the ring is balanced, but some rollers have '
                                     'no moment equilibrium under the friction law at this '

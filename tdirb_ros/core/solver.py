@@ -35,12 +35,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 from typing import Optional, Sequence
 
 import numpy as np
 
-from .attempts import AttemptLog, in_steps
+from .attempts import AttemptLog, Bounds, in_steps
 from .bearing_types import case_problem, implied_case
 from .config import BearingConfig
 from .contact import ContactModel
@@ -140,19 +139,14 @@ class BearingModel:
             raise InputError(problem)
         case = implied_case(self.config.bearing_type, case)
         opts = options if options is not None else SolverOptions()
-        t0 = time.perf_counter()
+        bounds = Bounds(opts, lambda: self.evaluations)
         loads = np.array(case.loads) * LOAD_TO_INTERNAL
         q_m = self.contact.light_load_mobilisation(scales(self.rollers, loads, case.free).f_ref)
         with self.contact.mobilised_friction(q_m):
-            return self._solve(case, start, opts, t0, loads, q_m)
+            return self._solve(case, start, opts, bounds, loads, q_m)
 
-    def _solve(self, case, start, opts, t0, loads, q_m) -> SolveResult:
+    def _solve(self, case, start, opts, bounds, loads, q_m) -> SolveResult:
         """Run the strategies of :meth:`solve` (the friction mobilisation ``q_m`` is set)."""
-        evaluated0 = self.contact.evaluated_rollers
-
-        def evaluations():              # whole-bearing evaluations this solve cost so far
-            return (self.contact.evaluated_rollers - evaluated0) / self.geometry.n_total
-
         free = case.free
         prescribed = np.array([0.0 if p is None else p for p in case.prescribed]) \
             * DISPLACEMENT_TO_INTERNAL
@@ -171,7 +165,8 @@ class BearingModel:
 
         def settled():
             return out is not None and (out.status.converged
-                                        or out.status is SolveStatus.TIME_LIMIT)
+                                        or out.status in (SolveStatus.TIME_LIMIT,
+                                                          SolveStatus.EVALUATION_LIMIT))
 
         if previous is not None:
             # 1. The fast path starts from the previous state itself (old prescribed values)
@@ -195,7 +190,7 @@ class BearingModel:
         light = 0.0 < measure < LIGHT_START_LOAD
         if light:
             # 2. A light load: solved at a heavier one first, then lowered.
-            lowered = self._lowered_load(loads, free, prescribed, delta, opts, t0, log,
+            lowered = self._lowered_load(loads, free, prescribed, delta, opts, bounds, log,
                                          LIGHT_START_LOAD / measure)
             if lowered is not None:
                 out = log.add(lowered)
@@ -206,15 +201,15 @@ class BearingModel:
                 # every trial's rollers balanced exactly descends it from the cold start that
                 # takes up the play.
                 out = self._nested(loads, free, cold, PERSISTENT_FREEZE_BELOW, delta, opts,
-                                   t0, log, exact_rollers=True)[0]
+                                   bounds, log, exact_rollers=True)[0]
             elif q_m > 0.0:
                 # With friction it ended at a fold of its branch: solved without raceway
                 # friction, then with it.
-                raised, plain = self._friction_raised(case, loads, free, delta, q_m, opts, t0,
+                raised, plain = self._friction_raised(case, loads, free, delta, q_m, opts, bounds,
                                                       log)
                 if raised is not None:
                     out = raised
-                elif plain is not None and not opts.out_of_time(t0):
+                elif plain is not None and not bounds.ended():
                     # Out of reach of the frictionless equilibrium, the friction-held states
                     # were out of reach of the later strategies too (none reached one in the
                     # sweeps; they ran to the time bound): that equilibrium is the answer,
@@ -222,7 +217,7 @@ class BearingModel:
                     return dataclasses.replace(
                         plain, status=SolveStatus.FRICTIONLESS, converged=False,
                         iterations=int(log.spent[0]), roller_iterations=int(log.spent[1]),
-                        solve_time=time.perf_counter() - t0, evaluations=evaluations())
+                        solve_time=bounds.elapsed(), evaluations=bounds.spent())
         if self.geometry.clearance > 0.0 and not settled():
             # 2b. A bearing with play: with its tilts held from the play-closing cold start,
             # briefly; else solved without play, then the play opened.
@@ -230,26 +225,27 @@ class BearingModel:
                 # Tilts held: the cold start that takes up the play lands most cases in a few
                 # iterations (free tilts let the ring rock in its play: those do not).
                 brief = dataclasses.replace(opts, max_iterations=DIRECT_PLAY_ITERATIONS)
-                out = log.add(self._cold_handoff(loads, free, *cold, brief, t0,
+                out = log.add(self._cold_handoff(loads, free, *cold, brief, bounds,
                                                  PLAY_HANDOFF)[0])
             if not settled():
-                opened, nearest = self._open_play(loads, free, prescribed, delta, opts, t0, log)
+                opened, nearest = self._open_play(loads, free, prescribed, delta, opts, bounds,
+                                                  log)
                 if opened is not None:
                     out = log.add(opened)
             if not settled() and nearest is not None:
                 out = self._nested(loads, free, nearest, PERSISTENT_FREEZE_BELOW, delta, opts,
-                                   t0, log)[0]
+                                   bounds, log)[0]
         rough_failed = exhausted = False
         if not settled():
             # 3. From cold: the nested Newton to COLD_HANDOFF, the fast Newton from there.
-            out, rough_failed = self._cold_handoff(loads, free, *cold, opts, t0)
+            out, rough_failed = self._cold_handoff(loads, free, *cold, opts, bounds)
             log.add(out)
             # A rough run that used all its iterations would only be repeated from the cold
             # start; one that gave up early for lack of progress may still get there unhurried.
             exhausted = rough_failed and out.iterations >= opts.max_iterations
         if rough_failed and free[3:].any() and not settled():
             # 3b. Free tilts that defeated the cold start: solve with them held first.
-            held = self._tilts_held_first(loads, free, prescribed, opts, t0, log)
+            held = self._tilts_held_first(loads, free, prescribed, opts, bounds, log)
             if held is not None:
                 out = log.add(held)
         # 4. The nested Newton to the end, from cold, then from the warm state (a warm state
@@ -265,7 +261,7 @@ class BearingModel:
             for persist in (PERSISTENT_FREEZE_BELOW, 0.0):
                 if settled() or lowest >= PERSISTENT_FREEZE_BELOW or log.unresolved:
                     break          # (never kept frozen: the run without would be the same)
-                out, lowest = self._nested(loads, free, start_state, persist, delta, opts, t0,
+                out, lowest = self._nested(loads, free, start_state, persist, delta, opts, bounds,
                                            log)
         if not out.status.converged:
             out = log.best(out.status) or out
@@ -278,20 +274,20 @@ class BearingModel:
         spent = log.spent
         cache = WarmCache(self.geometry, out.evaluation, loads, free, out.delta.copy(), q_m)
         return build_result(self.contact, case, out, int(spent[0]), int(spent[1]),
-                            time.perf_counter() - t0, evaluations(), cache)
+                            bounds.elapsed(), bounds.spent(), cache)
 
-    def _nested(self, loads, free, start_state, persist, target, opts, t0, log,
+    def _nested(self, loads, free, start_state, persist, target, opts, bounds, log,
                 exact_rollers=False):
         """
         Nested Newton from ``start_state``, finished by the fast path where rollers are left.
 
         A ring the nested Newton nearly balances whose rollers are not (held or frozen edge
         rollers stall it), the fast path finishes: it can hold a tilt or accept edge rollers
-        within their budget.
+        within their bounds.
 
         Returns (the attempt, the lowest ring residual of the nested run).
         """
-        out = log.add(nested_newton(self.rollers, loads, free, *start_state, opts, t0,
+        out = log.add(nested_newton(self.rollers, loads, free, *start_state, opts, bounds,
                                     persist, exact_rollers=exact_rollers))
         lowest = out.lowest
         if not out.status.converged and out.residual < STALL_BELOW:
@@ -299,7 +295,7 @@ class BearingModel:
                                       opts, out.evaluation))
         return out, lowest
 
-    def _tilts_held_first(self, loads, free, prescribed, opts, t0, log, take_up_play=True):
+    def _tilts_held_first(self, loads, free, prescribed, opts, bounds, log, take_up_play=True):
         """
         Solve with the free tilts held at zero, then release them, ramping their moments.
 
@@ -313,7 +309,7 @@ class BearingModel:
         held[3:] = False
         fixed[3:] = np.where(free[3:], 0.0, prescribed[3:])
         out, _ = self._cold_handoff(loads, held, *cold_start(self.rollers, loads, held, fixed,
-                                                             take_up_play), opts, t0)
+                                                             take_up_play), opts, bounds)
         log.count(out)
         if not out.status.converged:
             return None
@@ -321,10 +317,10 @@ class BearingModel:
         start[3:] = np.where(free[3:], -self.contact.ring_force(out.evaluation)[3:], loads[3:])
         out, share = in_steps(out, 1.0, MIN_MOMENT_STEP, lambda prev, _, to: fast_newton(
             self.rollers, start + to * (loads - start), free, prev.delta, prev.w, prev.delta,
-            opts, prev.evaluation), log, opts, t0)
+            opts, prev.evaluation), log, bounds)
         return out if share == 1.0 else None
 
-    def _open_play(self, loads, free, prescribed, target, opts, t0, log,
+    def _open_play(self, loads, free, prescribed, target, opts, bounds, log,
                    handoff=PLAY_HANDOFF):
         """
         Solve a bearing with play by solving it without, then opening the play in steps.
@@ -341,12 +337,12 @@ class BearingModel:
         with self.contact.clearance(0.0):
             # Rough only: the play changes the solution far more than the rest of the way.
             out = self._rough(loads, free, *cold_start(self.rollers, loads, free, prescribed,
-                                                       take_up_play=False), opts, t0,
+                                                       take_up_play=False), opts, bounds,
                               handoff)
             rough_failed = not out.status.converged
             log.count(out)
             if rough_failed and free[3:].any():            # as strategy 3b, without play
-                out = self._tilts_held_first(loads, free, prescribed, opts, t0, log,
+                out = self._tilts_held_first(loads, free, prescribed, opts, bounds, log,
                                              take_up_play=False) or out
         if not out.status.converged:
             return None, None
@@ -354,7 +350,7 @@ class BearingModel:
         # hand-off from there, briefly (it lands most cases in a few iterations); else steps.
         delta, w = self._play_predictor(out, loads, free, play)
         brief = dataclasses.replace(opts, max_iterations=DIRECT_PLAY_ITERATIONS)
-        direct, _ = self._cold_handoff(loads, free, delta, w, brief, t0, handoff)
+        direct, _ = self._cold_handoff(loads, free, delta, w, brief, bounds, handoff)
         log.count(direct)
         if direct.status.converged:
             return direct, None
@@ -362,15 +358,15 @@ class BearingModel:
         def wider(prev, done, to):
             delta, w = self._play_predictor(prev, loads, free, (to - done) * play)
             with self.contact.clearance(to * play):
-                return self._cold_handoff(loads, free, delta, w, brief, t0)[0]
+                return self._cold_handoff(loads, free, delta, w, brief, bounds)[0]
 
         # (from half the play: the whole of it failed just now)
-        out, opened = in_steps(out, 1.0, MIN_PLAY_STEP, wider, log, opts, t0, first=0.5)
+        out, opened = in_steps(out, 1.0, MIN_PLAY_STEP, wider, log, bounds, first=0.5)
         if opened == 1.0:
             return out, None
         return None, self._play_predictor(out, loads, free, (1.0 - opened) * play)
 
-    def _friction_raised(self, case, loads, free, target, q_m, opts, t0, log):
+    def _friction_raised(self, case, loads, free, target, q_m, opts, bounds, log):
         """
         Solve a light load without raceway friction, then raise the friction to its own.
 
@@ -387,11 +383,11 @@ class BearingModel:
             self._twin = BearingModel(dataclasses.replace(self.config,
                                                           friction_coefficient=0.0))
         twin = self._twin
-        left = opts.time_left(t0)
-        if left is not None and left <= 0.0:
+        left = bounds.left(opts)
+        if left is None:
             return None, None
         evaluated0 = twin.contact.evaluated_rollers
-        plain = twin.solve(case, options=dataclasses.replace(opts, max_time_s=left))
+        plain = twin.solve(case, options=left)
         self.contact.evaluated_rollers += twin.contact.evaluated_rollers - evaluated0
         log.spent += (plain.iterations, plain.roller_iterations)
         if not plain.converged:
@@ -413,18 +409,18 @@ class BearingModel:
         log.count(out)
         if not out.status.converged:
             return None, plain
-        out, done = in_steps(out, FRICTION_RAISE_DECADES, MIN_DECADE_STEP, raised, log, opts,
-                             t0)
+        out, done = in_steps(out, FRICTION_RAISE_DECADES, MIN_DECADE_STEP, raised, log,
+                             bounds)
         if done < FRICTION_RAISE_DECADES:
             # Its branch folds back short of the case's own friction: along the curve past it.
             out = past_folds(self.rollers, family, free, out, done, FRICTION_RAISE_DECADES,
-                             opts, t0)
+                             opts, bounds)
             if not out.status.converged:
                 log.count(out)
                 return None, plain
         return log.add(out), plain
 
-    def _lowered_load(self, loads, free, prescribed, target, opts, t0, log, factor):
+    def _lowered_load(self, loads, free, prescribed, target, opts, bounds, log, factor):
         """
         Solve a light load from ``factor`` times the load (the start), lowered.
 
@@ -449,10 +445,10 @@ class BearingModel:
                     # (the start of a lowering hands over later: with PLAY_HANDOFF a
                     # moment of 1 kN m at 100 um took 305 evaluations instead of 111)
                     out, _ = self._open_play(loads * start, free, prescribed, target, opts,
-                                             t0, log, COLD_HANDOFF)
+                                             bounds, log, COLD_HANDOFF)
                 else:
                     out, _ = self._cold_handoff(loads * start, free, *cold_start(
-                        self.rollers, loads * start, free, prescribed), opts, t0)
+                        self.rollers, loads * start, free, prescribed), opts, bounds)
                     log.count(out)
                     out = out if out.status.converged else None
             if out is not None:
@@ -469,7 +465,7 @@ class BearingModel:
                 if out.status.converged or self.geometry.clearance > 0.0:
                     return out
                 log.count(out)
-                rough = self._rough(loads * scale, free, prev.delta, prev.w, brief, t0)
+                rough = self._rough(loads * scale, free, prev.delta, prev.w, brief, bounds)
                 if not rough.status.converged:      # (a nested run from here would creep)
                     return rough
                 log.count(rough)
@@ -477,10 +473,10 @@ class BearingModel:
                     return fast_newton(self.rollers, loads * scale, free, rough.delta, rough.w,
                                        target, opts, rough.evaluation)
                 return nested_newton(self.rollers, loads * scale, free, prev.delta, prev.w,
-                                     brief, t0, PERSISTENT_FREEZE_BELOW)
+                                     brief, bounds, PERSISTENT_FREEZE_BELOW)
 
         brief = dataclasses.replace(opts, max_iterations=DIRECT_PLAY_ITERATIONS)
-        out, lowered = in_steps(out, decades, MIN_DECADE_STEP, lower, log, opts, t0)
+        out, lowered = in_steps(out, decades, MIN_DECADE_STEP, lower, log, bounds)
         return out if lowered == decades else None
 
     def _play_predictor(self, out, loads, free, more_play):
@@ -494,14 +490,14 @@ class BearingModel:
         return out.delta + step, out.w + clip_to_ring(du, d_w, FAST_ROLLER_REACH,
                                                       0.5 * self.geometry.l_we)
 
-    def _cold_handoff(self, loads, free, delta, w, opts, t0, handoff=COLD_HANDOFF):
+    def _cold_handoff(self, loads, free, delta, w, opts, bounds, handoff=COLD_HANDOFF):
         """
         Nested Newton from a cold start to ``handoff``, then the fast path from there.
 
         Returns (the attempt, whether the nested part itself failed: then a nested run from
         the same start would repeat it).
         """
-        rough = self._rough(loads, free, delta, w, opts, t0, handoff)
+        rough = self._rough(loads, free, delta, w, opts, bounds, handoff)
         if not rough.status.converged:
             return rough, True
         out = fast_newton(self.rollers, loads, free, rough.delta, rough.w, delta, opts,
@@ -510,12 +506,12 @@ class BearingModel:
                             roller_iterations=out.roller_iterations
                             + rough.roller_iterations), False
 
-    def _rough(self, loads, free, delta, w, opts, t0, handoff=COLD_HANDOFF):
+    def _rough(self, loads, free, delta, w, opts, bounds, handoff=COLD_HANDOFF):
         """Nested Newton from ``(delta, w)`` to the ring residual ``handoff`` only."""
         return nested_newton(self.rollers, loads, free, delta, w, SolverOptions(
             max_iterations=opts.max_iterations, tolerance=handoff,
-            stall_tolerance=handoff, max_roller_iterations=opts.max_roller_iterations,
-            max_time_s=opts.max_time_s), t0, PERSISTENT_FREEZE_BELOW, rough=True)
+            stall_tolerance=handoff, max_roller_iterations=opts.max_roller_iterations),
+            bounds, PERSISTENT_FREEZE_BELOW, rough=True)
 
     def ring_residual(self, delta_si: Sequence[float], loads_si: Sequence[float] = (0,) * 5,
                       start: Optional[SolveState] = None):
