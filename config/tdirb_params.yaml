@@ -13,6 +13,7 @@
     pressure_warn_pa: 1.5e+9      # Pa, WARN (our choice; set the supplier's limit)
     pressure_error_pa: 4.0e+9     # Pa, ERROR (ISO 76 static limit, roller bearings)
     max_solve_time: 0.05          # s per message
+    max_solve_evaluations: 0.0    # work per message, whole-bearing evaluations (0 = none)
     max_iterations: 60
     max_backlog: 32               # wrenches solved in order after falling behind (1 = newest only)
     level_hold_s: 2.0             # s, leaving WARN/ERROR waits this long of the lower level

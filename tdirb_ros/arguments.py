@@ -63,15 +63,15 @@ NEGATIVE_NUMBER = re.compile(r'^-(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?$')
 CLI_MAX_SOLVE_TIME = 10.0
 
 
-def _add_time_bound(p: argparse.ArgumentParser) -> None:
+def _add_solve_bounds(p: argparse.ArgumentParser) -> None:
     p.add_argument('--max-solve-time', type=_finite_float, default=CLI_MAX_SOLVE_TIME,
                    metavar='S', help='wall-clock bound of one solve [s]; a solve that hits it '
                                      'returns its best state with status time_limit (default '
                                      '%(default)s)')
-    p.add_argument('--max-evaluations', type=_finite_float, default=None, metavar='N',
+    p.add_argument('--max-solve-evaluations', type=_finite_float, default=0.0, metavar='N',
                    help='work bound of one solve in whole-bearing evaluations, the same on '
                         'every machine (the results report theirs); a solve that hits it '
-                        'returns its best state with status evaluation_limit (default: none)')
+                        'returns its best state with status evaluation_limit (default 0: none)')
 
 
 class _Parser(argparse.ArgumentParser):
@@ -104,7 +104,7 @@ def build_parser() -> argparse.ArgumentParser:
                     'output; a tilt not given is free and the moment is applied.')
     _add_load_options(solve)
     _add_model_options(solve)
-    _add_time_bound(solve)
+    _add_solve_bounds(solve)
     solve.add_argument('--json', action='store_true', help='print one JSON object (SI)')
     solve.add_argument('--slices', action='store_true',
                        help='with --json: include slice loads and pressures')
@@ -123,7 +123,7 @@ def build_parser() -> argparse.ArgumentParser:
                        metavar='OUT.csv|OUT.parquet|OUT.jsonl',
                        help='.parquet needs the extra tdirb_ros[parquet] (pyarrow)')
     _add_model_options(batch)
-    _add_time_bound(batch)
+    _add_solve_bounds(batch)
     batch.add_argument('--overwrite', action='store_true', help='replace an existing output')
     _add_life_options(batch)
     batch.add_argument('--keep-going', action='store_true',
@@ -142,7 +142,7 @@ def build_parser() -> argparse.ArgumentParser:
     duty.add_argument('--speed-rpm', type=_finite_float, default=SHAFT_SPEED_RPM,
                       metavar='RPM', help='speed of rows without an rpm (default %(default)s)')
     _add_model_options(duty)
-    _add_time_bound(duty)
+    _add_solve_bounds(duty)
     replay = sub.add_parser(
         'replay', help='solve every wrench of a rosbag2 file into an output bag',
         description='Read INPUT_BAG (mcap or sqlite3) with rosbags (no ROS needed), solve the '
@@ -226,7 +226,7 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument('--namespace', default='', help='output namespace used by the replay')
     _add_load_options(plot)
     _add_model_options(plot)
-    _add_time_bound(plot)
+    _add_solve_bounds(plot)
     return parser
 
 

@@ -118,11 +118,12 @@ def _solve_args(model: BearingModel, args) -> SolveResult:
 def _solver_options(args) -> SolverOptions:
     if not args.max_solve_time > 0.0:
         raise UsageError(f'--max-solve-time must be positive, not {args.max_solve_time:g}')
-    if args.max_evaluations is not None and not args.max_evaluations > 0.0:
-        raise UsageError(f'--max-evaluations must be positive, not {args.max_evaluations:g}')
+    if not args.max_solve_evaluations >= 0.0:
+        raise UsageError('--max-solve-evaluations must be 0 (none) or more, not '
+                         f'{args.max_solve_evaluations:g}')
     _check_iterations(args)
     return SolverOptions(max_iterations=args.max_iterations, max_time_s=args.max_solve_time,
-                         max_evaluations=args.max_evaluations)
+                         max_evaluations=args.max_solve_evaluations or None)
 
 
 def _run_solve(model: BearingModel, args) -> int:

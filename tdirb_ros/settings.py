@@ -107,6 +107,10 @@ PARAMETERS: Tuple[Parameter, ...] = (
     # A 50 Hz stream leaves 20 ms per message; 50 ms bounds a slow solve without failing the
     # usual ones (a cold solve takes 5-15 ms here).
     Parameter('max_solve_time', float, 0.05, 'time budget of one solve', 's', (0.001, 60.0)),
+    # Optional: the wall clock ends a hard solve wherever the machine is; a work bound ends it
+    # at the same state on every machine (a replay's results then do not depend on its load).
+    Parameter('max_solve_evaluations', float, 0.0, 'work budget of one solve in whole-bearing '
+              'evaluations (0 = none)', '', (0.0, 1e9)),
     Parameter('max_iterations', int, 60, 'outer Newton iterations of each solver attempt',
               '', (1, 1000)),
     # One slow solve at 50 Hz leaves a backlog of a few wrenches; 32 catches up after 0.6 s.

@@ -172,12 +172,12 @@ def test_every_solve_is_time_bounded_by_default_and_says_so(capsys):
 
 def test_a_work_bound_ends_a_solve_saying_so(capsys):
     assert main(['solve', '--fx', '1090e3', '--fz', '550e3', '--tilt-x', '0', '--tilt-y',
-                 '4e-3', '--max-evaluations', '1', '--json']) == 1
+                 '4e-3', '--max-solve-evaluations', '1', '--json']) == 1
     out = json.loads(capsys.readouterr().out)
     assert out['status'] == 'evaluation_limit' and out['converged'] is False
     assert out['evaluations'] > 1
-    assert main(['solve', '--max-evaluations', '0']) == 2
-    assert 'must be positive' in capsys.readouterr().err
+    assert main(['solve', '--max-solve-evaluations', '-1']) == 2
+    assert 'must be 0 (none) or more' in capsys.readouterr().err
 
 
 def test_prescribed_translations_from_the_command_line_and_the_batch_csv(tmp_path, capsys):
