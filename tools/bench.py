@@ -333,7 +333,7 @@ def main(argv=None) -> int:
         f'- repeats: {REPEATS} passes over each sweep',
         f'- speed of this machine during the run: one evaluation of all 80 rollers '
         f'{eval_us:.0f} us, one joint Newton step {step_us:.0f} us (this VM is noisy: the same '
-        'evaluation has measured 49-122 us in different runs; compare these, and '
+        'evaluation has measured 49-333 us in different runs; compare these, and '
         'the machine-free evaluation counts below, before comparing times)',
         '',
         '## Solver (paper bearing, Z = 40 x 2 rows, 30 slices)',
