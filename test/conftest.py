@@ -31,11 +31,11 @@ import pytest  # noqa: E402
 from tdirb_ros.core import BearingConfig, BearingModel, LoadCase  # noqa: E402
 
 FX = 1090e3          # paper's radial load, N
+FZ_B = 550e3         # paper case (b) axial load, N
 # The wall-clock bound of a solve a test expects to converge: a runaway guard only, the tests'
 # bounds on work are the machine-free evaluation counts (this VM has run 5x slower on one day
 # than on another; a solve's path does not depend on its bound until the bound is reached).
 RUNAWAY_S = 60.0     # (the node's own upper limit of max_solve_time)
-FZ_B = 550e3         # paper case (b) axial load, N
 
 
 @pytest.fixture(scope='session')

@@ -31,7 +31,9 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from .attempts import Bounds
 from .linalg import max_abs
+from .loadcase import SolverOptions
 from .newton import (Attempt, condense, FAST_GROWTH, FAST_HALVINGS, fast_newton,
                      FAST_ROLLER_REACH, RING_STEP_LIMITS, scales, settled_rollers,
                      SMALL_ROLLER_LOAD)
@@ -80,7 +82,9 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
     """
     spent = np.zeros(2, dtype=int)                        # ring and roller iterations
     cm = rollers.contact
-    evaluated0 = cm.evaluated_rollers
+    # (its own work bound, beside the solve's)
+    own = Bounds(SolverOptions(max_evaluations=MAX_EVALUATIONS),
+                 lambda: cm.evaluated_rollers / rollers.geometry.n_total)
     sc = scales(rollers, family(t_start)[0], free)
     idx = np.flatnonzero(free)
     scale = np.append(RING_STEP_LIMITS[idx], 1.0)        # (free DOFs, t) in like units
@@ -91,8 +95,7 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
     arc = FIRST_ARC
     for _ in range(MAX_POINTS):
         # (below t = 0 the curve heads back to where the continuation began, not past a fold)
-        if arc < MIN_ARC or point.t < 0.0 or bounds.ended() \
-                or cm.evaluated_rollers - evaluated0 > MAX_EVALUATIONS * rollers.geometry.n_total:
+        if arc < MIN_ARC or point.t < 0.0 or bounds.ended() or own.ended():
             break
         matrix, rates = _bordered(rollers, family, point, sc, idx)
         tangent = _tangent(matrix, scale, tangent)

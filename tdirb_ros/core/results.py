@@ -78,6 +78,11 @@ class SolveStatus(enum.StrEnum):
         return self in (SolveStatus.CONVERGED, SolveStatus.CONVERGED_STALLED)
 
     @property
+    def out_of_bounds(self) -> bool:
+        """Whether the solve's time or work bound ended it (nothing more is tried)."""
+        return self in (SolveStatus.TIME_LIMIT, SolveStatus.EVALUATION_LIMIT)
+
+    @property
     def message(self) -> str:
         """One line for a person."""
         return _STATUS_MESSAGES[self]

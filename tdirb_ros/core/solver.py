@@ -164,9 +164,7 @@ class BearingModel:
         out = None
 
         def settled():
-            return out is not None and (out.status.converged
-                                        or out.status in (SolveStatus.TIME_LIMIT,
-                                                          SolveStatus.EVALUATION_LIMIT))
+            return out is not None and (out.status.converged or out.status.out_of_bounds)
 
         if previous is not None:
             # 1. The fast path starts from the previous state itself (old prescribed values)
@@ -283,7 +281,7 @@ class BearingModel:
 
         A ring the nested Newton nearly balances whose rollers are not (held or frozen edge
         rollers stall it), the fast path finishes: it can hold a tilt or accept edge rollers
-        within their bounds.
+        within their budget.
 
         Returns (the attempt, the lowest ring residual of the nested run).
         """
