@@ -23,7 +23,8 @@ import pytest
 
 from tdirb_ros.core import BearingConfig, BearingModel, load_config, LoadCase, SolverOptions, \
     SolveStatus
-from tdirb_ros.core import newton, solver
+from tdirb_ros.core import folds, newton, solver
+from tdirb_ros.core.units import LOAD_TO_INTERNAL
 from tdirb_ros.core.attempts import AttemptLog, Bounds, in_steps
 from tools.robustness import CELLS, light_cases, ONE_ROW_CELLS, outer_ring_imbalance, \
     PAIR_CELLS, pressed, random_cases, sweep
@@ -168,6 +169,38 @@ CRAWLING_ROLLER_CASES = (('lundberg', 66), ('flat', 99))
                          ids=[crown for crown, _ in CRAWLING_ROLLER_CASES])
 def test_a_crawling_edge_roller_does_not_stall_the_nested_newton(crown, index):
     _check_sweep({'crown_profile': crown}, [random_cases(index + 1, False)[index]])
+
+
+def test_the_continuation_knows_how_the_rollers_answer_the_friction_raise(paper_model):
+    # The bordered system's parameter column is the total rate of the ring residual with
+    # every roller rebalanced. It once held only the ring's direct share (0.6 off): the
+    # corrector then converged linearly, its arcs shrank to nothing and the continuation
+    # ended short of the friction (7 of 50 light loads at 100 um of play; 2 with it).
+    model = paper_model
+    case = LoadCase.from_components(fx=3e3, fz=1e3)     # light: friction mobilised
+    r = model.solve(case, options=SolverOptions(max_time_s=RUNAWAY_S))
+    assert r.converged
+    loads = np.array(case.loads) * LOAD_TO_INTERNAL
+    sc = newton.scales(model.rollers, loads, case.free)
+    q_m = model.contact.light_load_mobilisation(sc.f_ref)
+    assert q_m > 0.0
+
+    def family(t):
+        return loads, model.contact.mobilised_friction(q_m * 10.0 ** -t)
+
+    def balanced(t):                   # the ring residual with the rollers rebalanced at t
+        point = folds._Point(r.state.delta.copy(), r.state.w.copy(), t)
+        tight = sc._replace(roller_tolerance=1e-3 * sc.roller_tolerance)
+        return folds._balanced(model.rollers, family, point, tight, np.zeros(2, dtype=int))
+
+    idx = np.flatnonzero(case.free)
+    matrix, _ = folds._bordered(model.rollers, family, balanced(0.0), sc, idx)
+    h = 1e-5                           # decades; the rate is smooth in t at this state
+    rate = (balanced(h).r_g - balanced(-h).r_g)[idx] / (2.0 * h)
+    assert np.linalg.norm(rate) > 0.0
+    # 1e-5: 50x the 2e-7 measured (the column's forward difference over
+    # folds.PARAMETER_STEP against this central one); the direct share alone was 0.93 off.
+    assert np.linalg.norm(matrix[:, -1] - rate) <= 1e-5 * np.linalg.norm(rate)
 
 
 def test_a_continuation_past_folds_keeps_its_corrector_in_reach():

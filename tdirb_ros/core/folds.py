@@ -157,8 +157,10 @@ def _bordered(rollers, family, point, sc, idx):
     load = point.ev.q_i + point.ev.q_o + point.ev.q_f
     accepted = (rollers.error(point.ev) <= sc.roller_tolerance) | (load < sc.load_floor)
     k_c, condensed_r, x = condense(rollers, point.ev, accepted)
+    # Every loaded roller answers the parameter, balanced or not (``accepted`` only keeps a
+    # balanced roller's residual out of the right-hand side).
     _, condensed_b, x_b = condense(rollers, SimpleNamespace(a=point.ev.a, p=point.ev.p, r=b),
-                                   accepted)
+                                   load < sc.load_floor)
     matrix = np.concatenate([k_c[np.ix_(idx, idx)], -(condensed_b - g_t)[idx, None]], axis=1)
     return matrix, (condensed_r - point.r_g, x, x_b[:, :, 5])
 
