@@ -106,7 +106,7 @@ def test_light_loads_with_play_converge_from_a_heavier_load(loads, play):
 
 # Seeded combined light loads (light_cases(50)) at 100 um of play whose lowering from 10 kN
 # ends at a fold of its friction-held branch: all three ended at the 2 s bound before the
-# friction was raised from a frictionless solve (now 554, 650 and 827 evaluations).
+# friction was raised from a frictionless solve (572, 650 and 748 evaluations).
 FOLDED_LIGHT_CASES = (18, 27, 24)
 
 
@@ -116,7 +116,7 @@ def test_light_loads_with_play_past_a_fold_solved_by_raising_the_friction():
 
 
 # Two of those whose friction raise itself folds back short of the full friction: they
-# converge only along the curve past the fold (folds.past_folds; now 1 142 and 1 695
+# converge only along the curve past the fold (folds.past_folds; 1 089 and 1 579
 # evaluations, both ended at the 2 s bound without it).
 PAST_A_FOLD_CASES = (48, 4)
 
@@ -125,10 +125,12 @@ def test_light_loads_with_play_whose_friction_raise_folds_go_past_the_fold():
     _check_light_cases_with_play(PAST_A_FOLD_CASES, max_evaluations=2 * 1700)
 
 
-# Light loads on the frictionless TRB pair with 50 um of play whose lowering creeps: the
-# nested Newton with exactly balanced rollers descends the energy (now 809 and 482
-# evaluations; without it at the 2 s bound or out of iterations).
-FRICTIONLESS_PLAY_CASES = (42, 48)
+# A light load on the frictionless TRB pair with 50 um of play whose lowering creeps: the
+# nested Newton with exactly balanced rollers descends the energy (779 evaluations; without
+# it at the 2 s bound). Case 48 did too on one CPU (482) and ends fast_failed on another
+# (1 848, an edge roller of 0.2 N frozen): the path follows the last digits there, and the
+# bench counts it among the frictionless light loads that fail.
+FRICTIONLESS_PLAY_CASES = (42,)
 
 
 # One of them whose nested Newton stalls at a ring residual of ~1.5e-4 with frozen edge
@@ -150,11 +152,12 @@ def test_frictionless_light_loads_with_play_descend_the_energy():
                                                     {'raceway_clearance_m': 50e-6}))
 
 
-# One whose continuation's corrector was once thrown hundreds of decades of friction off
-# (an overflow warning in the family's 10^t): its moves are now kept within reach of the arc
-# (it has gone on to the end in 2 317 evaluations, and ended frictionless in 3 011 with
-# another build of numpy: near folds the path follows the last digits).
-THROWN_CORRECTOR_CASE = 37
+# Case 37's continuation corrector was once thrown hundreds of decades of friction off (an
+# overflow warning in the family's 10^t): its moves are now kept within reach of the arc. It
+# has since ended past the folds (2 317 evaluations), frictionless (3 011, another numpy
+# build) and by the lowering alone (78): near folds the path follows the last digits, so
+# the cases that go past a fold are run under the same watch.
+THROWN_CORRECTOR_CASES = (37,) + PAST_A_FOLD_CASES
 
 
 # Cold solves that stalled on an AMD CPU (each at the 2 s bound, 1 288 and 607 evaluations;
@@ -206,16 +209,15 @@ def test_the_continuation_knows_how_the_rollers_answer_the_friction_raise(paper_
 def test_a_continuation_past_folds_keeps_its_corrector_in_reach():
     with warnings.catch_warnings():
         warnings.simplefilter('error')
-        _check_converged_or_frictionless((THROWN_CORRECTOR_CASE,), max_evaluations=2 * 3011)
+        _check_converged_or_frictionless(THROWN_CORRECTOR_CASES, max_evaluations=2 * 3011)
 
 
-# Light loads with play whose friction raise ends short of the friction (both continuations
-# past the folds stop at their evaluation bound, folds.MAX_EVALUATIONS): they end at once with
-# the frictionless equilibrium, said so, instead of running to the time bound (3 192 and
-# 3 141 evaluations, under 2 s here; without the bound 9 000-11 000 and 10 s each at the
-# CLI's bound). Near folds the path follows the last digits (of the CPU's vector arithmetic
-# too), so a converged end is allowed as well; the bound and the frictionless state are not
-# left to chance.
+# Light loads with play whose continuations past the folds once stopped at their evaluation
+# bound (folds.MAX_EVALUATIONS) and ended with the frictionless equilibrium, said so (3 192
+# and 3 141 evaluations); with the rollers' response in the bordered system they reach the
+# friction (1 579 and 2 084). Near folds the path follows the last digits (of the CPU's
+# vector arithmetic too), so either end is allowed; the bound and the frictionless state are
+# not left to chance.
 FRICTIONLESS_FALLBACK_CASES = (35, 38)
 
 
@@ -391,10 +393,12 @@ def test_a_solve_out_of_time_returns_its_best_state_saying_so(paper_model):
 
 
 def test_a_solve_out_of_work_ends_at_the_same_state_on_any_machine():
-    # A light load with play takes hundreds of evaluations (the twin's among them); a work
-    # bound of 50 ends it there, where the wall clock would end it wherever the machine is.
+    # A light load with play past a fold takes over a thousand evaluations (the twin's among
+    # them); a work bound of 50 ends it there, where the wall clock would end it wherever the
+    # machine is.
     model = BearingModel(BearingConfig().with_overrides({'raceway_clearance_m': 100e-6}))
-    case = light_cases(THROWN_CORRECTOR_CASE + 1)[THROWN_CORRECTOR_CASE]
+    index = PAST_A_FOLD_CASES[-1]
+    case = light_cases(index + 1)[index]
     first, again = (model.solve(case, options=SolverOptions(max_evaluations=50.0))
                     for _ in range(2))
     assert first.status is SolveStatus.EVALUATION_LIMIT and not first.converged
