@@ -89,14 +89,15 @@ LIGHT_WITH_PLAY = [{'fz': 1e3}, {'fx': 1e3}, {'fy': 1e3}, {'my': 1e3}, {'fz': 1.
 @pytest.mark.parametrize('loads', LIGHT_WITH_PLAY, ids=[str(kw) for kw in LIGHT_WITH_PLAY])
 def test_light_loads_with_play_converge_from_a_heavier_load(loads, play):
     # From cold these ran into the time bound (1-2 thousand evaluations); the ring floats in
-    # its play on a few barely touching rollers. Solved at 10 kN first, the load lowered.
+    # its play on a few barely touching rollers. Solved without friction first and the
+    # friction raised, or at 10 kN first and the load lowered.
     model = BearingModel(BearingConfig().with_overrides({'raceway_clearance_m': play}))
     r = model.solve(LoadCase.from_components(**loads),
                     options=SolverOptions(max_time_s=RUNAWAY_S))
     assert r.converged, r.status
-    # (111-150 measured on an Intel CPU, 391 and 414 for My = 1 kN m on an AMD one: near a
-    # fold of its branch the path follows the last digits of the vector arithmetic.)
-    assert r.evaluations <= 500
+    # (21-62 measured, My = 1 kN m 239 and 774: its raise ends short at a fold and the
+    # lowering finishes it; near folds the path follows the last digits of the arithmetic.)
+    assert r.evaluations <= 1000
     # The rollers floating in the play hand their vanishing regularisation k_reg w (1e-3 N/mm
     # times their rest-pose motion) to the inner ring only: measured 0.036 N at 100 um and
     # 0.072 N at 200 um, up to 7e-5 of F_ref = 1 kN; 0.1 N is allowed beside 1e-5 F_ref.

@@ -186,38 +186,39 @@ class BearingModel:
         nearest = None
         measure = 0.0 if settled() else load_measure(loads, self.geometry.r_c)
         light = 0.0 < measure < LIGHT_START_LOAD
-        if light:
-            # 2. A light load: solved at a heavier one first, then lowered.
+        plain = None                    # the frictionless equilibrium, once solved
+        if light and self.geometry.clearance > 0.0 and q_m > 0.0:
+            # 2. A light load with play and friction: its friction-held states lie on
+            # branches that fold. Solved without raceway friction, then with it raised.
+            raised, plain = self._friction_raised(case, loads, free, delta, q_m, opts, bounds,
+                                                  log)
+            if raised is not None:
+                out = raised
+        if light and not settled():
+            # 2a. A light load: solved at a heavier one first, then lowered.
             lowered = self._lowered_load(loads, free, prescribed, delta, opts, bounds, log,
                                          LIGHT_START_LOAD / measure)
             if lowered is not None:
                 out = log.add(lowered)
         if light and self.geometry.clearance > 0.0 and not settled():
-            # 2a. With play, where the lowering failed.
+            # 2b. With play, where the lowering failed.
             if self.geometry.mu == 0.0:
                 # Without friction it crept: the energy is convex, and the nested Newton with
                 # every trial's rollers balanced exactly descends it from the cold start that
                 # takes up the play.
                 out = self._nested(loads, free, cold, PERSISTENT_FREEZE_BELOW, delta, opts,
                                    bounds, log, exact_rollers=True)[0]
-            elif q_m > 0.0:
-                # With friction it ended at a fold of its branch: solved without raceway
-                # friction, then with it.
-                raised, plain = self._friction_raised(case, loads, free, delta, q_m, opts, bounds,
-                                                      log)
-                if raised is not None:
-                    out = raised
-                elif plain is not None and not bounds.ended():
-                    # Out of reach of the frictionless equilibrium, the friction-held states
-                    # were out of reach of the later strategies too (none reached one in the
-                    # sweeps; they ran to the time bound): that equilibrium is the answer,
-                    # said so.
-                    return dataclasses.replace(
-                        plain, status=SolveStatus.FRICTIONLESS, converged=False,
-                        iterations=int(log.spent[0]), roller_iterations=int(log.spent[1]),
-                        solve_time=bounds.elapsed(), evaluations=bounds.spent())
+            elif plain is not None and not bounds.ended():
+                # Out of reach of the frictionless equilibrium and of the lowering, the
+                # friction-held states were out of reach of the later strategies too (none
+                # reached one in the sweeps; they ran to the bound): that equilibrium is the
+                # answer, said so.
+                return dataclasses.replace(
+                    plain, status=SolveStatus.FRICTIONLESS, converged=False,
+                    iterations=int(log.spent[0]), roller_iterations=int(log.spent[1]),
+                    solve_time=bounds.elapsed(), evaluations=bounds.spent())
         if self.geometry.clearance > 0.0 and not settled():
-            # 2b. A bearing with play: with its tilts held from the play-closing cold start,
+            # 2c. A bearing with play: with its tilts held from the play-closing cold start,
             # briefly; else solved without play, then the play opened.
             if not free[3:].any():
                 # Tilts held: the cold start that takes up the play lands most cases in a few
