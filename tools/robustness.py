@@ -81,6 +81,7 @@ LIGHT_CELLS: Tuple[Tuple[str, Dict, int, Optional[str]], ...] = (
     ('light loads 1 N-10 kN', {}, 1, None),
     ('light loads, clearance 10 um', {'raceway_clearance_m': 10e-6}, 4, None),
     ('light loads, clearance 100 um', {'raceway_clearance_m': 100e-6}, 4, None),
+    ('light loads, clearance 200 um', {'raceway_clearance_m': 200e-6}, 4, None),
     ('light loads, trb_pair_example, clearance 50 um', {'raceway_clearance_m': 50e-6}, 4,
      'trb_pair_example'),
 )
