@@ -24,8 +24,8 @@ import pytest
 from tdirb_ros.core import BearingConfig, BearingModel, load_config, LoadCase, SolverOptions, \
     SolveStatus
 from tdirb_ros.core import folds, newton, solver
-from tdirb_ros.core.units import LOAD_TO_INTERNAL
 from tdirb_ros.core.attempts import AttemptLog, Bounds, in_steps
+from tdirb_ros.core.units import LOAD_TO_INTERNAL
 from tools.robustness import CELLS, light_cases, ONE_ROW_CELLS, outer_ring_imbalance, \
     PAIR_CELLS, pressed, random_cases, sweep
 
