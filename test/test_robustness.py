@@ -320,12 +320,10 @@ def test_the_reported_examples_converge(overrides, loads, tilts):
     assert r.status is SolveStatus.CONVERGED and r.evaluations <= 60
 
 
-# A light roller whose moment balances only between two slices. (A fourth, (307332.1,
-# 176320.2, 107734.4) N at tilts (1.5425e-4, -3.0076e-3), no longer needs the search since
-# the nested Newton holds crawling rollers from a ring residual of 3e-2.)
-HELD_TILTS = [
+HELD_TILTS = [  # a light roller whose moment balances only between two slices
     ({}, (337681.1113863534, 149197.34414497757, -69663.07357422647, -77402.26017098861,
           340047.05394677405), None),
+    ({}, (307332.1, 176320.2, 107734.4, 0.0, 0.0), (1.5425e-4, -3.0076e-3)),
     ({'crown_profile': 'flat'}, (777082.8, 222885.0, 149489.2, 0.0, 0.0), (1.9117e-3, -1.6408e-3)),
     ({'slices': 10}, (438021.1, 51716.6, 53355.4, 0.0, 0.0), (2.5096e-3, 6.170e-4)),
 ]
