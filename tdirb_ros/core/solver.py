@@ -372,10 +372,10 @@ class BearingModel:
         With play, light loads have several equilibria where the friction holds a few
         rollers (docs/model.md), on branches that slide steeply or fold: a lowering from a
         heavier load often ends at such a fold. Without friction (solved by a twin model) the
-        ring goes where its play lets it; from there the friction comes in as the mobilisation load falls from
-        FRICTION_RAISE_DECADES above the case's ``q_m``, each step a warm fast solve, halved
-        when it fails; where that branch folds back too, along its curve past the fold
-        (:func:`.folds.past_folds`). Returns (the converged attempt at ``q_m`` (in ``log``)
+        ring goes where its play lets it; from there the friction comes in as the
+        mobilisation load falls from FRICTION_RAISE_DECADES above the case's ``q_m``, each
+        step a warm fast solve, halved when it fails; where that branch folds back too, along
+        its curve past the fold (:func:`.folds.past_folds`). Returns (the converged attempt at ``q_m`` (in ``log``)
         or None, and the frictionless result when it converged, else None).
         """
         if self._twin is None:
