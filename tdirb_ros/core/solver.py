@@ -375,8 +375,9 @@ class BearingModel:
         ring goes where its play lets it; from there the friction comes in as the
         mobilisation load falls from FRICTION_RAISE_DECADES above the case's ``q_m``, each
         step a warm fast solve, halved when it fails; where that branch folds back too, along
-        its curve past the fold (:func:`.folds.past_folds`). Returns (the converged attempt at ``q_m`` (in ``log``)
-        or None, and the frictionless result when it converged, else None).
+        its curve past the fold (:func:`.folds.past_folds`). Returns (the converged attempt
+        at ``q_m`` (in ``log``) or None, and the frictionless result when it converged, else
+        None).
         """
         if self._twin is None:
             self._twin = BearingModel(dataclasses.replace(self.config,
