@@ -19,11 +19,12 @@ A solve tries strategies in order until one converges (docs/solver.md):
 
 1. warm starts only: the fast Newton (:func:`.newton.fast_newton`) from the previous
    solution; then the same in CONTINUATION_PARTS equal steps from the previous case;
-2. a light load (below LIGHT_START_LOAD): solved at that load, then lowered; with play,
-   where that fails, the nested Newton with exact rollers (no friction) or the case solved
-   without raceway friction and the friction raised (with friction); a bearing with
-   play: briefly from the cold start that takes up the play, else solved without play and
-   the play opened;
+2. a light load (below LIGHT_START_LOAD): with play and friction, first solved without
+   raceway friction and the friction raised; else, or where that ends short, solved at
+   LIGHT_START_LOAD and lowered; with play, where both fail, the frictionless equilibrium
+   said so (with friction) or the nested Newton with exact rollers (without); a bearing
+   with play: briefly from the cold start that takes up the play, else solved without play
+   and the play opened;
 3. from cold (a cold start, or after the above failed): the nested Newton to a ring residual
    of COLD_HANDOFF only, then the fast Newton from there; free tilts that defeat it are held
    first, then released;
