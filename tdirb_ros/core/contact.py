@@ -184,7 +184,7 @@ class ContactModel:
     The contact laws of one bearing, precomputed from its geometry (N / mm / rad).
 
     ``evaluated_rollers`` counts the roller evaluations done so far (a machine-free measure
-    of work: divide by ``geometry.n_total`` for whole-bearing evaluations).
+    of work; :attr:`evaluations` in whole-bearing equivalents).
     """
 
     def __init__(self, g: Geometry):
@@ -203,6 +203,11 @@ class ContactModel:
         self.pressure_factor = (hertz_pressure(1.0 / g.dl, r_eq, g.e_star) * MPA_TO_PA) ** 2
         self.evaluated_rollers = 0
         self.mobilisation = 0.0      # Q_m of the present solve, N (see light_load_mobilisation)
+
+    @property
+    def evaluations(self) -> float:
+        """Whole-bearing evaluations done so far (a line search on 3 of 80 rollers: 3/80)."""
+        return self.evaluated_rollers / self.geometry.n_total
 
     def _gaps(self, clearance):
         """Return what every approach starts behind: crown drop + clearance, and the rib gap."""

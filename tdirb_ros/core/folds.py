@@ -83,8 +83,7 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
     spent = np.zeros(2, dtype=int)                        # ring and roller iterations
     cm = rollers.contact
     # (its own work bound, beside the solve's)
-    own = Bounds(SolverOptions(max_evaluations=MAX_EVALUATIONS),
-                 lambda: cm.evaluated_rollers / rollers.geometry.n_total)
+    own = Bounds(SolverOptions(max_evaluations=MAX_EVALUATIONS), lambda: cm.evaluations)
     sc = scales(rollers, family(t_start)[0], free)
     idx = np.flatnonzero(free)
     scale = np.append(RING_STEP_LIMITS[idx], 1.0)        # (free DOFs, t) in like units

@@ -112,7 +112,7 @@ class BearingModel:
     @property
     def evaluations(self) -> float:
         """Whole-bearing contact evaluations done by this model so far (machine-free work)."""
-        return self.contact.evaluated_rollers / self.geometry.n_total
+        return self.contact.evaluations
 
     def solve(self, case: LoadCase, start: Optional[SolveState] = None,
               options: Optional[SolverOptions] = None) -> SolveResult:
