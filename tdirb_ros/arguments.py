@@ -58,9 +58,8 @@ def _add_model_options(p: argparse.ArgumentParser) -> None:
 SHAFT_SPEED_RPM = 12.1
 NEGATIVE_NUMBER = re.compile(r'^-(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?$')
 # One solve of tdirb solve / batch / plot may take this long before it returns its best state
-# with status time_limit: above the slowest cold solve of the main robustness cells on this VM,
-# whose speed varies 5x (0.3-0.4 s on a fast day, 8.9 s for one of 1 100 evaluations on a slow
-# one; BENCHMARKS.md).
+# with status time_limit: some 25 times the slowest cold solve of the main robustness cells
+# (0.38 s in BENCHMARKS.md), room for this VM, whose speed has varied 5x between runs.
 CLI_MAX_SOLVE_TIME = 10.0
 
 
