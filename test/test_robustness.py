@@ -27,7 +27,7 @@ from tdirb_ros.core import folds, newton, solver
 from tdirb_ros.core.attempts import AttemptLog, Bounds, in_steps
 from tdirb_ros.core.units import LOAD_TO_INTERNAL
 from tools.robustness import CELLS, light_cases, ONE_ROW_CELLS, outer_ring_imbalance, \
-    PAIR_CELLS, pressed, random_cases, sweep
+    PAIR_CELLS, pressed, random_cases, SEED, sweep
 
 CASES_PER_CELL = 12
 # The worst cold solve of a sweep, in whole-bearing evaluations (machine-free), for every cell,
@@ -127,29 +127,29 @@ def test_light_loads_with_play_whose_friction_raise_folds_go_past_the_fold():
     _check_light_cases_with_play(PAST_A_FOLD_CASES, max_evaluations=2 * 1700)
 
 
-# A light load on the frictionless TRB pair with 50 um of play whose lowering creeps: the
-# nested Newton with exactly balanced rollers descends the energy (779 evaluations; without
-# it at the 2 s bound). Case 48 did too on one CPU (482) and ends fast_failed on another
-# (1 848, an edge roller of 0.2 N frozen): the path follows the last digits there, and the
-# bench counts it among the frictionless light loads that fail.
-FRICTIONLESS_PLAY_CASES = (42,)
+# Light loads on the frictionless TRB pair with 50 um of play whose lowering creeps: the
+# nested Newton with exactly balanced rollers descends the energy (11, 28, 42 and 48: 689,
+# 1 188, 688 and 441 evaluations). Without the rollers' ray steps (rollers.RAY_BELOW_N) an
+# edge roller of ~0.2 N touching one ring froze in cases 28 and 48 (max_iterations at 2 995,
+# fast_failed at 1 848) and case 11 stalled until the fast path finished it (1 359).
+FRICTIONLESS_PLAY_CASES = (11, 28, 42, 48)
 
 
-# One of them whose nested Newton stalls at a ring residual of ~1.5e-4 with frozen edge
-# rollers (each carrying ~0.1 N of a 3 N load): it gives up after ten iterations without
-# progress (newton.STALL_EXIT_SPAN) and the fast path finishes it (now 1 359 evaluations; at
-# the 2 s bound before).
-STALLED_FRICTIONLESS_CASE = 11
+# Another whose nested Newton stalls at a ring residual of 2.7e-5 (seed SEED + 1): it gives up
+# after ten iterations without progress (newton.STALL_EXIT_SPAN) and the strategies that
+# open the play finish it (655 evaluations).
+STALLED_FRICTIONLESS_CASE = (SEED + 1, 10)
 
 
-def test_a_stalled_nested_newton_is_finished_by_the_fast_path():
-    _check_light_cases_with_play((STALLED_FRICTIONLESS_CASE,), max_evaluations=2 * 1359,
+def test_a_stalled_nested_newton_gives_way_to_the_other_strategies():
+    seed, index = STALLED_FRICTIONLESS_CASE
+    _check_light_cases_with_play((index,), max_evaluations=2 * 655, seed=seed,
                                  config=load_config('trb_pair_example',
                                                     {'raceway_clearance_m': 50e-6}))
 
 
 def test_frictionless_light_loads_with_play_descend_the_energy():
-    _check_light_cases_with_play(FRICTIONLESS_PLAY_CASES, max_evaluations=2 * 809,
+    _check_light_cases_with_play(FRICTIONLESS_PLAY_CASES, max_evaluations=2 * 1188,
                                  config=load_config('trb_pair_example',
                                                     {'raceway_clearance_m': 50e-6}))
 
@@ -272,10 +272,10 @@ def _check_frictionless_state(plain, case, r, options):
     assert outer_ring_imbalance(plain, r) <= 1e-5 + FLOATING_ROLLERS_N / f_ref
 
 
-def _check_light_cases_with_play(indices, max_evaluations, config=None):
+def _check_light_cases_with_play(indices, max_evaluations, config=None, seed=SEED):
     model = BearingModel(config or BearingConfig().with_overrides(
         {'raceway_clearance_m': 100e-6}))
-    cases = light_cases(max(indices) + 1)
+    cases = light_cases(max(indices) + 1, seed)
     for i in indices:
         r = model.solve(cases[i], options=SolverOptions(max_time_s=RUNAWAY_S))
         assert r.converged, (i, r.status)

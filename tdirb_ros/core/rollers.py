@@ -27,6 +27,8 @@ it does not, for reasons of the model itself, and each device below answers one 
   is moved onto the rib with the rib load a balanced roller carries.
 * :meth:`RollerSolver.couple_out_of_reach` - the friction law asks a moment 2 mu h_D Q of the
   raceway slices; a light roller whose contact is too short cannot give it, so its tilt is held.
+* :meth:`RollerSolver.ray_steps` - without friction, a light roller touching one ring only is
+  thrown deep into both by its Newton step; it goes to the least energy along the step instead.
 
 Units: N / mm / rad.
 """
@@ -62,6 +64,13 @@ ARMIJO = 1e-4
 BALANCE_ITERATIONS = 30
 TILT_DOUBLINGS = 13
 TILT_SEARCH_STEPS = 40
+# Without friction, a roller lighter than this [N] whose full step overshoots goes straight to
+# the least energy along the step (the stalled edge rollers carry ~0.2 N; at every load the
+# bisections cost 17 % more evaluations over the main sweeps for nothing).
+RAY_BELOW_N = 1.0
+# Bisections of that step, and the share of its length the point may end off.
+RAY_BISECTIONS = 40
+RAY_TOLERANCE = 1e-3
 # Re-solves of the active-set step before its predicted contact set must have settled.
 ACTIVE_SET_SOLVES = 4
 
@@ -80,6 +89,8 @@ class RollerSolver:
         self.axis[:, 0] = math.sin(g.alpha_m)
         self.axis[:, 1] = -g.sign * math.cos(g.alpha_m)
         self.flange_ratio = _flange_ratio(g)
+        # Without raceway friction the roller forces derive from a potential energy.
+        self.potential = g.mu == 0.0
 
     # ------------------------------------------------------------------ measures
     def error(self, ev: Evaluation, locked=None):
@@ -174,6 +185,8 @@ class RollerSolver:
         step) then needs a few iterations instead of dozens. Rollers whose total contact load
         is below ``max(10 tol, load_floor)`` [N] are accepted as they are ("barely touching").
 
+        Without friction, a roller lighter than RAY_BELOW_N whose full step overshoots goes to
+        the least energy along it (:meth:`ray_steps`) instead of halving.
         When no descent is found along the Newton direction, a roller lighter than
         ``lock_below`` [N] gets its tilt held (``locked``: no moment equilibrium in reach) and
         only its forces are balanced; a heavier one tries the active-set direction. With
@@ -229,6 +242,9 @@ class RollerSolver:
                 w[take] = w_try[ok]
                 ev.take(take, ev_try.subset(ok))
                 pending[p_idx[ok]] = False
+                if halving == 0 and self.potential and pending.any():
+                    self.ray_steps(rs, u, w, ev, idx, pending, step, alpha, locked, load,
+                                   ev_try.subset(~ok))
                 if not pending.any():
                     break
                 if halving == MAX_HALVINGS and not fallback:
@@ -266,6 +282,47 @@ class RollerSolver:
         err = self.error(ev, locked)
         active = (err > tol) & (ev.q_i + ev.q_o + ev.q_f >= floor) & ~frozen
         return w, ev, not active.any(), frozen, locked, max_iterations
+
+    def ray_steps(self, rs: RollerSet, u, w, ev: Evaluation, idx, pending, step, alpha,
+                  locked, load, ev_full: Evaluation):
+        """
+        Send light rollers whose full step overshoots to the least energy along it.
+
+        A light roller touching one ring only has a nearly singular tangent: its step throws it
+        deep into both raceways (kilonewtons for a roller of 0.2 N) and the residual falls only
+        for steps too short to reach the other ring, so halvings freeze it. Without friction
+        its equilibrium is the least potential energy, and ``r . step`` is minus the energy's
+        slope along the step: where that slope turns within the full step (``ev_full``), the
+        roller goes to the turn (bisection, to RAY_TOLERANCE of the step). Updates ``w``,
+        ``ev``, ``pending`` and ``alpha`` (the share of the step taken) in place.
+        """
+        p_idx = np.nonzero(pending)[0]
+        at = idx[p_idx]
+        held = np.where(locked[at], 0.0, 1.0)
+
+        def slope(r, k):
+            return (r[:, 0] * step[k, 0] + r[:, 1] * step[k, 1] + held[k] * r[:, 2] * step[k, 2])
+
+        k = np.nonzero((load[at] < RAY_BELOW_N) &
+                       (slope(ev.r[at], np.arange(at.size)) * slope(ev_full.r, np.arange(at.size))
+                        < 0.0))[0]
+        if k.size == 0:
+            return
+        sel = at[k]
+        sub_rs, s0 = rs.subset(sel), slope(ev.r[sel], k)
+        lo, hi = np.zeros(k.size), np.ones(k.size)
+        for _ in range(RAY_BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            w_mid = w[sel] + mid[:, None] * step[p_idx[k]]
+            s_mid = slope(self.contact.evaluate(sub_rs, u[sel] - w_mid, w_mid).r, k)
+            before = np.sign(s_mid) == np.sign(s0)
+            lo, hi = np.where(before, mid, lo), np.where(before, hi, mid)
+            if (hi - lo <= RAY_TOLERANCE * hi).all():
+                break
+        w[sel] += hi[:, None] * step[p_idx[k]]
+        ev.take(sel, self.contact.evaluate(sub_rs, u[sel] - w[sel], w[sel]))
+        pending[p_idx[k]] = False
+        alpha[p_idx[k]] = hi
 
     def balance_held_tilts(self, idx, u, w, tol, moment_tol):
         """
