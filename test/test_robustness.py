@@ -128,28 +128,28 @@ def test_light_loads_with_play_whose_friction_raise_folds_go_past_the_fold():
 
 
 # Light loads on the frictionless TRB pair with 50 um of play whose lowering creeps: the
-# nested Newton with exactly balanced rollers descends the energy (11, 28, 42 and 48: 689,
-# 1 188, 688 and 441 evaluations). Without the rollers' ray steps (rollers.RAY_BELOW_N) an
+# nested Newton with exactly balanced rollers descends the energy (11, 28, 42 and 48: 477,
+# 1 644, 455 and 384 evaluations). Without the rollers' ray steps (rollers.RAY_BELOW_N) an
 # edge roller of ~0.2 N touching one ring froze in cases 28 and 48 (max_iterations at 2 995,
-# fast_failed at 1 848) and case 11 stalled until the fast path finished it (1 359).
+# fast_failed at 1 848).
 FRICTIONLESS_PLAY_CASES = (11, 28, 42, 48)
 
 
-# Another whose nested Newton stalls at a ring residual of 2.7e-5 (seed SEED + 1): it gives up
-# after ten iterations without progress (newton.STALL_EXIT_SPAN) and the strategies that
-# open the play finish it (655 evaluations).
-STALLED_FRICTIONLESS_CASE = (SEED + 1, 10)
+# Another (seed SEED + 1) whose nested Newton stalls at a ring residual of ~1e-4: it gives up
+# after ten iterations without progress (newton.STALL_EXIT_SPAN) and the fast path finishes
+# it (638 evaluations).
+STALLED_FRICTIONLESS_CASE = (SEED + 1, 3)
 
 
-def test_a_stalled_nested_newton_gives_way_to_the_other_strategies():
+def test_a_stalled_nested_newton_is_finished_by_the_fast_path():
     seed, index = STALLED_FRICTIONLESS_CASE
-    _check_light_cases_with_play((index,), max_evaluations=2 * 655, seed=seed,
+    _check_light_cases_with_play((index,), max_evaluations=2 * 638, seed=seed,
                                  config=load_config('trb_pair_example',
                                                     {'raceway_clearance_m': 50e-6}))
 
 
 def test_frictionless_light_loads_with_play_descend_the_energy():
-    _check_light_cases_with_play(FRICTIONLESS_PLAY_CASES, max_evaluations=2 * 1188,
+    _check_light_cases_with_play(FRICTIONLESS_PLAY_CASES, max_evaluations=2 * 1644,
                                  config=load_config('trb_pair_example',
                                                     {'raceway_clearance_m': 50e-6}))
 

@@ -188,6 +188,7 @@ class BearingModel:
         measure = 0.0 if settled() else load_measure(loads, self.geometry.r_c)
         light = 0.0 < measure < LIGHT_START_LOAD
         plain = None                    # the frictionless equilibrium, once solved
+        lowest = None                   # the lowering's attempt at the lowest load it reached
         if light and self.geometry.clearance > 0.0 and q_m > 0.0:
             # 2. A light load with play and friction: its friction-held states lie on
             # branches that fold. Solved without raceway friction, then with it raised.
@@ -197,8 +198,8 @@ class BearingModel:
                 out = raised
         if light and not settled():
             # 2a. A light load: solved at a heavier one first, then lowered.
-            lowered = self._lowered_load(loads, free, prescribed, delta, opts, bounds, log,
-                                         LIGHT_START_LOAD / measure)
+            lowered, lowest = self._lowered_load(loads, free, prescribed, delta, opts, bounds,
+                                                 log, LIGHT_START_LOAD / measure)
             if lowered is not None:
                 out = log.add(lowered)
         if light and self.geometry.clearance > 0.0 and not settled():
@@ -206,9 +207,12 @@ class BearingModel:
             if self.geometry.mu == 0.0:
                 # Without friction it crept: the energy is convex, and the nested Newton with
                 # every trial's rollers balanced exactly descends it from the cold start that
-                # takes up the play.
-                out = self._nested(loads, free, cold, PERSISTENT_FREEZE_BELOW, delta, opts,
-                                   bounds, log, exact_rollers=True)[0]
+                # takes up the play; first from the lowest load the lowering reached (its
+                # fast steps stall there on edge rollers, close to the end).
+                for begin in ([] if lowest is None else [(lowest.delta, lowest.w)]) + [cold]:
+                    if not settled():
+                        out = self._nested(loads, free, begin, PERSISTENT_FREEZE_BELOW, delta,
+                                           opts, bounds, log, exact_rollers=True)[0]
             elif plain is not None and not bounds.ended():
                 # Out of reach of the frictionless equilibrium and of the lowering, the
                 # friction-held states were out of reach of the later strategies too (none
@@ -433,8 +437,8 @@ class BearingModel:
         halved, a rough nested run from the same start and the fast path from where that ends
         (a full nested run there took seconds of roller work); a start already within the
         rough tolerance gets a brief nested Newton instead. (With play those runs creep:
-        measured 7 -> 27 failures in 40 light cases at 10 um.) Returns the attempt at the load
-        itself, or None.
+        measured 7 -> 27 failures in 40 light cases at 10 um.) Returns (the attempt at the load
+        itself or None, the attempt at the lowest load reached or None).
         """
         def own_friction(scale):        # each load with its own friction mobilisation
             f_ref = scales(self.rollers, loads * scale, free).f_ref
@@ -455,7 +459,7 @@ class BearingModel:
             if out is not None:
                 break
         if out is None:
-            return None
+            return None, None
         decades = math.log10(start)
 
         def lower(prev, _, to):
@@ -478,7 +482,7 @@ class BearingModel:
 
         brief = dataclasses.replace(opts, max_iterations=DIRECT_PLAY_ITERATIONS)
         out, lowered = in_steps(out, decades, MIN_DECADE_STEP, lower, log, bounds)
-        return out if lowered == decades else None
+        return (out if lowered == decades else None), out
 
     def _play_predictor(self, out, loads, free, more_play):
         """First-order change of the solution ``out`` when the clearance grows by ``more_play``."""
