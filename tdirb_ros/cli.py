@@ -122,8 +122,8 @@ def _solver_options(args) -> SolverOptions:
         raise UsageError('--max-solve-evaluations must be 0 (none) or more, not '
                          f'{args.max_solve_evaluations:g}')
     _check_iterations(args)
-    return SolverOptions(max_iterations=args.max_iterations, max_time_s=args.max_solve_time,
-                         max_evaluations=args.max_solve_evaluations or None)
+    return SolverOptions.budgeted(args.max_iterations, args.max_solve_time,
+                                  args.max_solve_evaluations)
 
 
 def _run_solve(model: BearingModel, args) -> int:

@@ -109,9 +109,8 @@ class MonitorCore:
             tilts = (misalignment.tilt_x, misalignment.tilt_y) if use_tilts else (None, None)
             case = LoadCase(wrench.loads, (None, None, None) + tilts)
             # Refuses, before any work, a case the bearing type cannot take (InputError).
-            result = self.model.solve(case, start=self.state, options=SolverOptions(
-                max_iterations=s.max_iterations, max_time_s=s.max_solve_time,
-                max_evaluations=s.max_solve_evaluations or None))
+            result = self.model.solve(case, start=self.state, options=SolverOptions.budgeted(
+                s.max_iterations, s.max_solve_time, s.max_solve_evaluations))
         except InputError as err:
             self.failed += 1
             self.state = None

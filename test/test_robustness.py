@@ -23,7 +23,7 @@ import pytest
 
 from tdirb_ros.core import BearingConfig, BearingModel, load_config, LoadCase, SolverOptions, \
     SolveStatus
-from tdirb_ros.core import folds, newton, solver
+from tdirb_ros.core import folds, light, newton
 from tdirb_ros.core.attempts import AttemptLog, Bounds, in_steps
 from tdirb_ros.core.units import LOAD_TO_INTERNAL
 from tools.robustness import CELLS, light_cases, ONE_ROW_CELLS, outer_ring_imbalance, \
@@ -244,8 +244,8 @@ def test_a_friction_raise_that_ends_short_returns_the_frictionless_state(monkeyp
     def ends_short(rollers, family, free, start, *args):
         return start._replace(status=SolveStatus.FAST_FAILED)
 
-    monkeypatch.setattr(solver, 'MIN_DECADE_STEP', 1.0)
-    monkeypatch.setattr(solver, 'past_folds', ends_short)
+    monkeypatch.setattr(light, 'MIN_DECADE_STEP', 1.0)
+    monkeypatch.setattr(light, 'past_folds', ends_short)
     model, plain, cases = _fallback_models()
     options = SolverOptions(max_time_s=RUNAWAY_S)
     for i in FRICTIONLESS_FALLBACK_CASES:

@@ -101,3 +101,9 @@ class SolverOptions:
     # Work budget in whole-bearing evaluations (SolveResult.evaluations): ends a solve at the
     # same point on every machine, unlike the wall clock. None = unbounded.
     max_evaluations: Optional[float] = None
+
+    @classmethod
+    def budgeted(cls, max_iterations: int, max_time_s: float, max_evaluations: float):
+        """Return the options of a front end (node parameter, CLI option): 0 evaluations = none."""
+        return cls(max_iterations=max_iterations, max_time_s=max_time_s,
+                   max_evaluations=max_evaluations or None)

@@ -19,8 +19,8 @@ A solve tries strategies in order until one converges (docs/solver.md):
 
 1. warm starts only: the fast Newton (:func:`.newton.fast_newton`) from the previous
    solution; then the same in CONTINUATION_PARTS equal steps from the previous case;
-2. a light load (below LIGHT_START_LOAD): with play and friction, first solved without
-   raceway friction and the friction raised; else, or where that ends short, solved at
+2. a light load (below LIGHT_START_LOAD; :mod:`.light`): with play and friction, first solved
+   without raceway friction and the friction raised; else, or where that ends short, solved at
    LIGHT_START_LOAD and lowered; with play, where both fail, the frictionless equilibrium
    said so (with friction) or the nested Newton with exact rollers (without); a bearing
    with play: briefly from the cold start that takes up the play, else solved without play
@@ -44,8 +44,8 @@ from .attempts import AttemptLog, Bounds, in_steps
 from .bearing_types import case_problem, implied_case
 from .config import BearingConfig
 from .contact import ContactModel
-from .folds import past_folds
 from .geometry import build_geometry
+from .light import friction_raised, LIGHT_START_LOAD, lowered_load
 from .linalg import solve_batched
 from .loadcase import InputError, LoadCase, SolverOptions
 from .newton import (cold_start, continuation, fast_newton, FAST_ROLLER_REACH, joint_step,
@@ -72,18 +72,6 @@ DIRECT_PLAY_ITERATIONS = 10
 # A bearing with play is solved without it first; the play is then opened in steps, halved on
 # a failure down to this share of the clearance (then the other strategies take over).
 MIN_PLAY_STEP = 1.0 / 64.0
-# A load below this (N; the largest of |F| and |M| / r_C) is first solved at this load and
-# then lowered: from cold, light loads creep (BENCHMARKS.md).
-LIGHT_START_LOAD = 10e3
-# Where the start load itself defeats the cold strategies, this many times it is tried.
-HEAVIER_START = 2.0
-# Lowering that load: the smallest step still tried, in decades. Small: with play the
-# friction-held branch can be steep (the ring sliding ~100 um per 2.5 % of load; docs/model.md).
-MIN_DECADE_STEP = 1.0 / 256.0
-# The friction of a light load with play is raised from a mobilisation load this many decades
-# above its own (each roller's friction then under 3 mu Q / (10^3 Q_m) of its load: barely
-# off the frictionless state it starts from).
-FRICTION_RAISE_DECADES = 3.0
 # Released tilts: the smallest share of the moment still tried in one step.
 MIN_MOMENT_STEP = 1.0 / 32.0
 # The predictor across a step of the clearance may move the ring this far (mm, rad): a play
@@ -108,6 +96,12 @@ class BearingModel:
         self.contact = ContactModel(self.geometry)
         self.rollers = RollerSolver(self.contact)
         self._twin = None
+
+    def frictionless_twin(self) -> 'BearingModel':
+        """Return the same bearing without raceway friction (built on first use, then kept)."""
+        if self._twin is None:
+            self._twin = BearingModel(dataclasses.replace(self.config, friction_coefficient=0.0))
+        return self._twin
 
     @property
     def evaluations(self) -> float:
@@ -192,14 +186,16 @@ class BearingModel:
         if light and self.geometry.clearance > 0.0 and q_m > 0.0:
             # 2. A light load with play and friction: its friction-held states lie on
             # branches that fold. Solved without raceway friction, then with it raised.
-            raised, plain = self._friction_raised(case, loads, free, delta, q_m, opts, bounds,
-                                                  log)
+            raised, plain = friction_raised(self, case, loads, free, delta, q_m, opts, bounds,
+                                            log)
             if raised is not None:
                 out = raised
         if light and not settled():
             # 2a. A light load: solved at a heavier one first, then lowered.
-            lowered, lowest = self._lowered_load(loads, free, prescribed, delta, opts, bounds,
-                                                 log, LIGHT_START_LOAD / measure)
+            lowered, lowest = lowered_load(
+                self, loads, free, prescribed, delta, opts, bounds, log,
+                LIGHT_START_LOAD / measure,
+                dataclasses.replace(opts, max_iterations=DIRECT_PLAY_ITERATIONS), COLD_HANDOFF)
             if lowered is not None:
                 out = log.add(lowered)
         if light and self.geometry.clearance > 0.0 and not settled():
@@ -369,120 +365,6 @@ class BearingModel:
         if opened == 1.0:
             return out, None
         return None, self._play_predictor(out, loads, free, (1.0 - opened) * play)
-
-    def _friction_raised(self, case, loads, free, target, q_m, opts, bounds, log):
-        """
-        Solve a light load without raceway friction, then raise the friction to its own.
-
-        With play, light loads have several equilibria where the friction holds a few
-        rollers (docs/model.md), on branches that slide steeply or fold: a lowering from a
-        heavier load often ends at such a fold. Without friction (solved by a twin model) the
-        ring goes where its play lets it; from there the friction comes in as the
-        mobilisation load falls from FRICTION_RAISE_DECADES above the case's ``q_m``, each
-        step a warm fast solve, halved when it fails; where that branch folds back too, along
-        its curve past the fold (:func:`.folds.past_folds`). Returns (the converged attempt
-        at ``q_m`` (in ``log``) or None, and the frictionless result when it converged, else
-        None).
-        """
-        if self._twin is None:
-            self._twin = BearingModel(dataclasses.replace(self.config,
-                                                          friction_coefficient=0.0))
-        twin = self._twin
-        left = bounds.left(opts)
-        if left is None:
-            return None, None
-        evaluated0 = twin.contact.evaluated_rollers
-        plain = twin.solve(case, options=left)
-        self.contact.evaluated_rollers += twin.contact.evaluated_rollers - evaluated0
-        log.spent += (plain.iterations, plain.roller_iterations)
-        if not plain.converged:
-            return None, None
-        out = fast_newton(self.rollers, loads, free, plain.state.delta, plain.state.w, target,
-                          opts)
-        if log.add(out).status.converged:
-            return out, plain
-
-        def family(t):                  # the case with the friction raised by t decades
-            return loads, self.contact.mobilised_friction(
-                q_m * 10.0 ** (FRICTION_RAISE_DECADES - t))
-
-        def raised(prev, _, to):
-            with family(to)[1]:
-                return fast_newton(self.rollers, loads, free, prev.delta, prev.w, target, opts)
-
-        out = raised(plain.state, 0.0, 0.0)
-        log.count(out)
-        if not out.status.converged:
-            return None, plain
-        out, done = in_steps(out, FRICTION_RAISE_DECADES, MIN_DECADE_STEP, raised, log,
-                             bounds)
-        if done < FRICTION_RAISE_DECADES:
-            # Its branch folds back short of the case's own friction: along the curve past it.
-            out = past_folds(self.rollers, family, free, out, done, FRICTION_RAISE_DECADES,
-                             opts, bounds)
-            if not out.status.converged:
-                log.count(out)
-                return None, plain
-        return log.add(out), plain
-
-    def _lowered_load(self, loads, free, prescribed, target, opts, bounds, log, factor):
-        """
-        Solve a light load from ``factor`` times the load (the start), lowered.
-
-        Under a light load few rollers touch, barely (with play the ring floats in it), and
-        the cold strategies creep. At LIGHT_START_LOAD (or, failing that, HEAVIER_START times
-        it) the case is robust; from its solution the load goes down in steps of up to a
-        decade (halved when one fails), each a warm fast solve with the friction mobilisation
-        of its own load. Without play a step the fast path cannot take gets, before it is
-        halved, a rough nested run from the same start and the fast path from where that ends
-        (a full nested run there took seconds of roller work); a start already within the
-        rough tolerance gets a brief nested Newton instead. (With play those runs creep:
-        measured 7 -> 27 failures in 40 light cases at 10 um.) Returns (the attempt at the load
-        itself or None, the attempt at the lowest load reached or None).
-        """
-        def own_friction(scale):        # each load with its own friction mobilisation
-            f_ref = scales(self.rollers, loads * scale, free).f_ref
-            return self.contact.mobilised_friction(self.contact.light_load_mobilisation(f_ref))
-
-        for start in (factor, HEAVIER_START * factor):
-            with own_friction(start):
-                if self.geometry.clearance > 0.0:
-                    # (the start of a lowering hands over later: with PLAY_HANDOFF a
-                    # moment of 1 kN m at 100 um took 305 evaluations instead of 111)
-                    out, _ = self._open_play(loads * start, free, prescribed, target, opts,
-                                             bounds, log, COLD_HANDOFF)
-                else:
-                    out, _ = self._cold_handoff(loads * start, free, *cold_start(
-                        self.rollers, loads * start, free, prescribed), opts, bounds)
-                    log.count(out)
-                    out = out if out.status.converged else None
-            if out is not None:
-                break
-        if out is None:
-            return None, None
-        decades = math.log10(start)
-
-        def lower(prev, _, to):
-            scale = 10.0 ** (decades - to) if to < decades else 1.0
-            with own_friction(scale):
-                out = fast_newton(self.rollers, loads * scale, free, prev.delta, prev.w,
-                                  target, opts)
-                if out.status.converged or self.geometry.clearance > 0.0:
-                    return out
-                log.count(out)
-                rough = self._rough(loads * scale, free, prev.delta, prev.w, brief, bounds)
-                if not rough.status.converged:      # (a nested run from here would creep)
-                    return rough
-                log.count(rough)
-                if rough.iterations:
-                    return fast_newton(self.rollers, loads * scale, free, rough.delta, rough.w,
-                                       target, opts, rough.evaluation)
-                return nested_newton(self.rollers, loads * scale, free, prev.delta, prev.w,
-                                     brief, bounds, PERSISTENT_FREEZE_BELOW)
-
-        brief = dataclasses.replace(opts, max_iterations=DIRECT_PLAY_ITERATIONS)
-        out, lowered = in_steps(out, decades, MIN_DECADE_STEP, lower, log, bounds)
-        return (out if lowered == decades else None), out
 
     def _play_predictor(self, out, loads, free, more_play):
         """First-order change of the solution ``out`` when the clearance grows by ``more_play``."""

@@ -1,0 +1,166 @@
+# Copyright 2026 The tdirb_ros authors
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Light loads (below LIGHT_START_LOAD): the strategies that carry a solve to them.
+
+Under a light load few rollers touch, barely, and with play the ring floats in it; the friction
+law then has several equilibria on branches that fold (docs/model.md, known limits). Two
+continuations reach them from a state the cold strategies find (docs/solver.md, strategies 2
+and 2a):
+
+* :func:`friction_raised` - from the frictionless equilibrium (a twin model), the friction
+  raised to the case's own, past the folds of its branch where needed;
+* :func:`lowered_load` - from the same case at LIGHT_START_LOAD, the load lowered.
+
+Both take the :class:`~.solver.BearingModel` whose solve they serve and use its play and
+hand-off strategies.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .attempts import in_steps
+from .folds import past_folds
+from .newton import cold_start, fast_newton, nested_newton, PERSISTENT_FREEZE_BELOW, scales
+
+# A load below this (N; the largest of |F| and |M| / r_C) is first solved at this load and
+# then lowered: from cold, light loads creep (BENCHMARKS.md).
+LIGHT_START_LOAD = 10e3
+# Where the start load itself defeats the cold strategies, this many times it is tried.
+HEAVIER_START = 2.0
+# Lowering that load: the smallest step still tried, in decades. Small: with play the
+# friction-held branch can be steep (the ring sliding ~100 um per 2.5 % of load; docs/model.md).
+MIN_DECADE_STEP = 1.0 / 256.0
+# The friction of a light load with play is raised from a mobilisation load this many decades
+# above its own (each roller's friction then under 3 mu Q / (10^3 Q_m) of its load: barely
+# off the frictionless state it starts from).
+FRICTION_RAISE_DECADES = 3.0
+
+
+def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log):
+    """
+    Solve a light load without raceway friction, then raise the friction to its own.
+
+    With play, light loads have several equilibria where the friction holds a few
+    rollers (docs/model.md), on branches that slide steeply or fold: a lowering from a
+    heavier load often ends at such a fold. Without friction (solved by a twin model) the
+    ring goes where its play lets it; from there the friction comes in as the
+    mobilisation load falls from FRICTION_RAISE_DECADES above the case's ``q_m``, each
+    step a warm fast solve, halved when it fails; where that branch folds back too, along
+    its curve past the fold (:func:`.folds.past_folds`). Returns (the converged attempt
+    at ``q_m`` (in ``log``) or None, and the frictionless result when it converged, else
+    None).
+    """
+    twin = model.frictionless_twin()
+    left = bounds.left(opts)
+    if left is None:
+        return None, None
+    evaluated0 = twin.contact.evaluated_rollers
+    plain = twin.solve(case, options=left)
+    model.contact.evaluated_rollers += twin.contact.evaluated_rollers - evaluated0
+    log.spent += (plain.iterations, plain.roller_iterations)
+    if not plain.converged:
+        return None, None
+    out = fast_newton(model.rollers, loads, free, plain.state.delta, plain.state.w, target,
+                      opts)
+    if log.add(out).status.converged:
+        return out, plain
+
+    def family(t):                  # the case with the friction raised by t decades
+        return loads, model.contact.mobilised_friction(
+            q_m * 10.0 ** (FRICTION_RAISE_DECADES - t))
+
+    def raised(prev, _, to):
+        with family(to)[1]:
+            return fast_newton(model.rollers, loads, free, prev.delta, prev.w, target, opts)
+
+    out = raised(plain.state, 0.0, 0.0)
+    log.count(out)
+    if not out.status.converged:
+        return None, plain
+    out, done = in_steps(out, FRICTION_RAISE_DECADES, MIN_DECADE_STEP, raised, log,
+                         bounds)
+    if done < FRICTION_RAISE_DECADES:
+        # Its branch folds back short of the case's own friction: along the curve past it.
+        out = past_folds(model.rollers, family, free, out, done, FRICTION_RAISE_DECADES,
+                         opts, bounds)
+        if not out.status.converged:
+            log.count(out)
+            return None, plain
+    return log.add(out), plain
+
+
+def lowered_load(model, loads, free, prescribed, target, opts, bounds, log, factor, brief,
+                 handoff):
+    """
+    Solve a light load from ``factor`` times the load (the start), lowered.
+
+    Under a light load few rollers touch, barely (with play the ring floats in it), and
+    the cold strategies creep. At LIGHT_START_LOAD (or, failing that, HEAVIER_START times
+    it) the case is robust; from its solution the load goes down in steps of up to a
+    decade (halved when one fails), each a warm fast solve with the friction mobilisation
+    of its own load. Without play a step the fast path cannot take gets, before it is
+    halved, a rough nested run from the same start and the fast path from where that ends
+    (a full nested run there took seconds of roller work); a start already within the
+    rough tolerance gets a brief nested Newton instead. (With play those runs creep:
+    measured 7 -> 27 failures in 40 light cases at 10 um.) ``brief``: the options of those
+    brief nested runs; ``handoff``: the ring residual at which the start and the rough runs
+    hand over to the fast path. Returns (the attempt at the load itself or None, the attempt
+    at the lowest load reached or None).
+    """
+    def own_friction(scale):        # each load with its own friction mobilisation
+        f_ref = scales(model.rollers, loads * scale, free).f_ref
+        return model.contact.mobilised_friction(model.contact.light_load_mobilisation(f_ref))
+
+    for start in (factor, HEAVIER_START * factor):
+        with own_friction(start):
+            if model.geometry.clearance > 0.0:
+                # (the start of a lowering hands over later: with PLAY_HANDOFF a
+                # moment of 1 kN m at 100 um took 305 evaluations instead of 111)
+                out, _ = model._open_play(loads * start, free, prescribed, target, opts,
+                                          bounds, log, handoff)
+            else:
+                out, _ = model._cold_handoff(loads * start, free, *cold_start(
+                    model.rollers, loads * start, free, prescribed), opts, bounds, handoff)
+                log.count(out)
+                out = out if out.status.converged else None
+        if out is not None:
+            break
+    if out is None:
+        return None, None
+    decades = math.log10(start)
+
+    def lower(prev, _, to):
+        scale = 10.0 ** (decades - to) if to < decades else 1.0
+        with own_friction(scale):
+            out = fast_newton(model.rollers, loads * scale, free, prev.delta, prev.w,
+                              target, opts)
+            if out.status.converged or model.geometry.clearance > 0.0:
+                return out
+            log.count(out)
+            rough = model._rough(loads * scale, free, prev.delta, prev.w, brief, bounds,
+                                 handoff)
+            if not rough.status.converged:      # (a nested run from here would creep)
+                return rough
+            log.count(rough)
+            if rough.iterations:
+                return fast_newton(model.rollers, loads * scale, free, rough.delta, rough.w,
+                                   target, opts, rough.evaluation)
+            return nested_newton(model.rollers, loads * scale, free, prev.delta, prev.w,
+                                 brief, bounds, PERSISTENT_FREEZE_BELOW)
+
+    out, lowered = in_steps(out, decades, MIN_DECADE_STEP, lower, log, bounds)
+    return (out if lowered == decades else None), out
