@@ -107,7 +107,7 @@ def test_light_loads_with_play_converge_from_a_heavier_load(loads, play):
 
 # Seeded combined light loads (light_cases(50)) at 100 um of play whose lowering from 10 kN
 # ends at a fold of its friction-held branch: all three ended at the 2 s bound before the
-# friction was raised from a frictionless solve (now raised first: 192, 202 and 416
+# friction was raised from a frictionless solve (now raised first: 190, 164 and 467
 # evaluations).
 FOLDED_LIGHT_CASES = (18, 27, 24)
 
@@ -118,9 +118,9 @@ def test_light_loads_with_play_past_a_fold_solved_by_raising_the_friction():
 
 
 # Two of those whose friction raise itself folds back short of the full friction: they
-# converge only along the curve past the fold (folds.past_folds; 663 and 645 evaluations,
-# both ended at the 2 s bound without it).
-PAST_A_FOLD_CASES = (48, 4)
+# converge only along the curve past the fold (folds.past_folds; 663 and 406 evaluations;
+# 48 ended at the 2 s bound without it).
+PAST_A_FOLD_CASES = (48, 5)
 
 
 def test_light_loads_with_play_whose_friction_raise_folds_go_past_the_fold():
@@ -156,7 +156,7 @@ def test_frictionless_light_loads_with_play_descend_the_energy():
 
 # Case 37's continuation corrector was once thrown hundreds of decades of friction off (an
 # overflow warning in the family's 10^t): its moves are now kept within reach of the arc. It
-# has ended past the folds (2 317 and now 1 059 evaluations), frictionless (3 011, another
+# has ended past the folds (2 317, 1 059 and now 1 182 evaluations), frictionless (3 011, another
 # numpy build) and by the lowering alone (78): near folds the path follows the last digits,
 # so the cases that go past a fold are run under the same watch.
 THROWN_CORRECTOR_CASES = (37,) + PAST_A_FOLD_CASES
@@ -217,7 +217,7 @@ def test_a_continuation_past_folds_keeps_its_corrector_in_reach():
 # Light loads with play whose continuations past the folds once stopped at their evaluation
 # bound (folds.MAX_EVALUATIONS) and ended with the frictionless equilibrium, said so (3 192
 # and 3 141 evaluations); with the rollers' response in the bordered system they reach the
-# friction (1 328 and 1 159). Near folds the path follows the last digits (of the CPU's
+# friction (now 1 219 and 1 113). Near folds the path follows the last digits (of the CPU's
 # vector arithmetic too), so either end is allowed; the bound and the frictionless state are
 # not left to chance.
 FRICTIONLESS_FALLBACK_CASES = (35, 38)
@@ -395,7 +395,7 @@ def test_a_solve_out_of_time_returns_its_best_state_saying_so(paper_model):
 
 
 def test_a_solve_out_of_work_ends_at_the_same_state_on_any_machine():
-    # A light load with play past a fold takes over a thousand evaluations (the twin's among
+    # A light load with play past a fold takes hundreds of evaluations (the twin's among
     # them); a work bound of 50 ends it there, where the wall clock would end it wherever the
     # machine is.
     model = BearingModel(BearingConfig().with_overrides({'raceway_clearance_m': 100e-6}))

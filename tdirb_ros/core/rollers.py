@@ -27,8 +27,8 @@ it does not, for reasons of the model itself, and each device below answers one 
   is moved onto the rib with the rib load a balanced roller carries.
 * :meth:`RollerSolver.couple_out_of_reach` - the friction law asks a moment 2 mu h_D Q of the
   raceway slices; a light roller whose contact is too short cannot give it, so its tilt is held.
-* :meth:`RollerSolver.ray_steps` - without friction, a light roller touching one ring only is
-  thrown deep into both by its Newton step; it goes to the least energy along the step instead.
+* :meth:`RollerSolver.ray_steps` - a light roller touching one ring only is thrown deep into
+  both by its Newton step; it goes to where its work along the step turns instead.
 
 Units: N / mm / rad.
 """
@@ -64,9 +64,9 @@ ARMIJO = 1e-4
 BALANCE_ITERATIONS = 30
 TILT_DOUBLINGS = 13
 TILT_SEARCH_STEPS = 40
-# Without friction, a roller lighter than this [N] whose full step overshoots goes straight to
-# the least energy along the step (the stalled edge rollers carry ~0.2 N; at every load the
-# bisections cost 17 % more evaluations over the main sweeps for nothing).
+# A roller lighter than this [N] whose full step overshoots goes straight to the turn of its
+# work along the step (the stalled edge rollers carry ~0.2 N; at every load the bisections
+# cost 17 % more evaluations over the main sweeps for nothing).
 RAY_BELOW_N = 1.0
 # Bisections of that step, and the share of its length the point may end off.
 RAY_BISECTIONS = 40
@@ -89,8 +89,6 @@ class RollerSolver:
         self.axis[:, 0] = math.sin(g.alpha_m)
         self.axis[:, 1] = -g.sign * math.cos(g.alpha_m)
         self.flange_ratio = _flange_ratio(g)
-        # Without raceway friction the roller forces derive from a potential energy.
-        self.potential = g.mu == 0.0
 
     # ------------------------------------------------------------------ measures
     def error(self, ev: Evaluation, locked=None):
@@ -185,8 +183,8 @@ class RollerSolver:
         step) then needs a few iterations instead of dozens. Rollers whose total contact load
         is below ``max(10 tol, load_floor)`` [N] are accepted as they are ("barely touching").
 
-        Without friction, a roller lighter than RAY_BELOW_N whose full step overshoots goes to
-        the least energy along it (:meth:`ray_steps`) instead of halving.
+        A roller lighter than RAY_BELOW_N whose full step overshoots goes to the turn of its
+        work along the step (:meth:`ray_steps`) instead of halving.
         When no descent is found along the Newton direction, a roller lighter than
         ``lock_below`` [N] gets its tilt held (``locked``: no moment equilibrium in reach) and
         only its forces are balanced; a heavier one tries the active-set direction. With
@@ -242,7 +240,7 @@ class RollerSolver:
                 w[take] = w_try[ok]
                 ev.take(take, ev_try.subset(ok))
                 pending[p_idx[ok]] = False
-                if halving == 0 and self.potential and pending.any():
+                if halving == 0 and pending.any():
                     self.ray_steps(rs, u, w, ev, idx, pending, step, alpha, locked, load,
                                    ev_try.subset(~ok))
                 if not pending.any():
@@ -286,13 +284,15 @@ class RollerSolver:
     def ray_steps(self, rs: RollerSet, u, w, ev: Evaluation, idx, pending, step, alpha,
                   locked, load, ev_full: Evaluation):
         """
-        Send light rollers whose full step overshoots to the least energy along it.
+        Send light rollers whose full step overshoots to where their work along it turns.
 
         A light roller touching one ring only has a nearly singular tangent: its step throws it
         deep into both raceways (kilonewtons for a roller of 0.2 N) and the residual falls only
         for steps too short to reach the other ring, so halvings freeze it. Without friction
         its equilibrium is the least potential energy, and ``r . step`` is minus the energy's
-        slope along the step: where that slope turns within the full step (``ev_full``), the
+        slope along the step; with friction there is no potential, but below about 1 N the
+        mobilised friction of a light bearing load is a small share of the roller's load
+        (docs/model.md). Where ``r . step`` turns within the full step (``ev_full``), the
         roller goes to the turn (bisection, to RAY_TOLERANCE of the step). Updates ``w``,
         ``ev``, ``pending`` and ``alpha`` (the share of the step taken) in place.
         """
