@@ -127,6 +127,19 @@ def test_light_loads_with_play_whose_friction_raise_folds_go_past_the_fold():
     _check_light_cases_with_play(PAST_A_FOLD_CASES, max_evaluations=2 * 1700)
 
 
+# A light load at 200 um of play whose raise's corrector crosses the full friction (to 3.27
+# decades from 2.88; it was then kept, the curve headed back, and the fast path at the end
+# was tried from it unchanged until the bound, 2 500 evaluations): finished at the end from
+# between the two points (1 072 evaluations).
+CROSSING_CORRECTOR_CASE = 10
+
+
+def test_a_corrector_that_crosses_the_end_of_the_raise_finishes_there():
+    _check_light_cases_with_play((CROSSING_CORRECTOR_CASE,), max_evaluations=2 * 1072,
+                                 config=BearingConfig().with_overrides(
+                                     {'raceway_clearance_m': 200e-6}))
+
+
 # Light loads on the frictionless TRB pair with 50 um of play whose lowering creeps: the
 # nested Newton with exactly balanced rollers descends the energy (11, 28, 42 and 48: 477,
 # 1 644, 455 and 384 evaluations). Without the rollers' ray steps (rollers.RAY_BELOW_N) an

@@ -113,6 +113,20 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
             continue
         found = _corrected(rollers, family, point, rates, idx, sc, tangent, scale, arc, opts,
                            bounds, spent)
+        if found is not None and found.t > t_end:
+            # The corrector crossed the end: the fast path there from between the two points
+            # (a point past the end would only head back to it, the same attempt each time).
+            share = (t_end - point.t) / (found.t - point.t)
+            delta = point.delta + share * (found.delta - point.delta)
+            loads, context = family(t_end)
+            with context:
+                out = fast_newton(rollers, loads, free, delta,
+                                  point.w + share * (found.w - point.w), delta, opts)
+            if out.status.converged:
+                return out._replace(iterations=out.iterations + int(spent[0]),
+                                    roller_iterations=out.roller_iterations + int(spent[1]))
+            spent += (out.iterations, out.roller_iterations)
+            found = None
         if found is None:
             arc *= 0.5
         else:
