@@ -141,28 +141,28 @@ def test_a_corrector_that_crosses_the_end_of_the_raise_finishes_there():
 
 
 # Light loads on the frictionless TRB pair with 50 um of play whose lowering creeps: the
-# nested Newton with exactly balanced rollers descends the energy (11, 28, 42 and 48: 477,
-# 1 644, 455 and 384 evaluations). Without the rollers' ray steps (rollers.RAY_BELOW_N) an
+# nested Newton with exactly balanced rollers descends the energy (11, 28, 42 and 48: 472,
+# 1 369, 453 and 379 evaluations). Without the rollers' ray steps (rollers.RAY_BELOW_N) an
 # edge roller of ~0.2 N touching one ring froze in cases 28 and 48 (max_iterations at 2 995,
 # fast_failed at 1 848).
 FRICTIONLESS_PLAY_CASES = (11, 28, 42, 48)
 
 
-# Another (seed SEED + 1) whose nested Newton stalls at a ring residual of ~1e-4: it gives up
+# Another (seed SEED + 2) whose nested Newton stalls at a ring residual of 1.5e-5: it gives up
 # after ten iterations without progress (newton.STALL_EXIT_SPAN) and the fast path finishes
-# it (638 evaluations).
-STALLED_FRICTIONLESS_CASE = (SEED + 1, 3)
+# it (493 evaluations).
+STALLED_FRICTIONLESS_CASE = (SEED + 2, 41)
 
 
 def test_a_stalled_nested_newton_is_finished_by_the_fast_path():
     seed, index = STALLED_FRICTIONLESS_CASE
-    _check_light_cases_with_play((index,), max_evaluations=2 * 638, seed=seed,
+    _check_light_cases_with_play((index,), max_evaluations=2 * 493, seed=seed,
                                  config=load_config('trb_pair_example',
                                                     {'raceway_clearance_m': 50e-6}))
 
 
 def test_frictionless_light_loads_with_play_descend_the_energy():
-    _check_light_cases_with_play(FRICTIONLESS_PLAY_CASES, max_evaluations=2 * 1644,
+    _check_light_cases_with_play(FRICTIONLESS_PLAY_CASES, max_evaluations=2 * 1369,
                                  config=load_config('trb_pair_example',
                                                     {'raceway_clearance_m': 50e-6}))
 

@@ -204,11 +204,13 @@ class BearingModel:
                 # Without friction it crept: the energy is convex, and the nested Newton with
                 # every trial's rollers balanced exactly descends it from the cold start that
                 # takes up the play; first from the lowest load the lowering reached (its
-                # fast steps stall there on edge rollers, close to the end).
+                # fast steps stall there on edge rollers, close to the end). No roller is
+                # kept frozen: each trial retries them all (a frozen edge roller of under
+                # 1 N left 6e-4 of F_ref where its ray step balances it).
                 for begin in ([] if lowest is None else [(lowest.delta, lowest.w)]) + [cold]:
                     if not settled():
-                        out = self._nested(loads, free, begin, PERSISTENT_FREEZE_BELOW, delta,
-                                           opts, bounds, log, exact_rollers=True)[0]
+                        out = self._nested(loads, free, begin, 0.0, delta, opts, bounds, log,
+                                           exact_rollers=True)[0]
             elif plain is not None and not bounds.ended():
                 # Out of reach of the frictionless equilibrium and of the lowering, the
                 # friction-held states were out of reach of the later strategies too (none
