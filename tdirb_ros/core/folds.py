@@ -92,6 +92,17 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
     _ring(rollers, family, point, sc)
     tangent = None
     arc = FIRST_ARC
+
+    def finished(delta, w):
+        # The fast path at the end from (delta, w): its attempt with all the work, or None.
+        loads, context = family(t_end)
+        with context:
+            out = fast_newton(rollers, loads, free, delta, w, delta, opts)
+        spent[:] += (out.iterations, out.roller_iterations)
+        if not out.status.converged:
+            return None
+        return out._replace(iterations=int(spent[0]), roller_iterations=int(spent[1]))
+
     for _ in range(MAX_POINTS):
         # (below t = 0 the curve heads back to where the continuation began, not past a fold)
         if arc < MIN_ARC or point.t < 0.0 or bounds.ended() or own.ended():
@@ -101,14 +112,9 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
         if point.t + arc * tangent[-1] >= t_end:
             # The end is within this step: the fast path from where the tangent meets it.
             ahead = (t_end - point.t) / tangent[-1]
-            delta, w = _predicted(rollers, point, rates, idx, ahead * tangent * scale)
-            loads, context = family(t_end)
-            with context:
-                out = fast_newton(rollers, loads, free, delta, w, delta, opts)
-            if out.status.converged:
-                return out._replace(iterations=out.iterations + int(spent[0]),
-                                    roller_iterations=out.roller_iterations + int(spent[1]))
-            spent += (out.iterations, out.roller_iterations)
+            out = finished(*_predicted(rollers, point, rates, idx, ahead * tangent * scale))
+            if out is not None:
+                return out
             arc = 0.5 * ahead
             continue
         found = _corrected(rollers, family, point, rates, idx, sc, tangent, scale, arc, opts,
@@ -117,15 +123,10 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
             # The corrector crossed the end: the fast path there from between the two points
             # (a point past the end would only head back to it, the same attempt each time).
             share = (t_end - point.t) / (found.t - point.t)
-            delta = point.delta + share * (found.delta - point.delta)
-            loads, context = family(t_end)
-            with context:
-                out = fast_newton(rollers, loads, free, delta,
-                                  point.w + share * (found.w - point.w), delta, opts)
-            if out.status.converged:
-                return out._replace(iterations=out.iterations + int(spent[0]),
-                                    roller_iterations=out.roller_iterations + int(spent[1]))
-            spent += (out.iterations, out.roller_iterations)
+            out = finished(point.delta + share * (found.delta - point.delta),
+                           point.w + share * (found.w - point.w))
+            if out is not None:
+                return out
             found = None
         if found is None:
             arc *= 0.5
