@@ -23,7 +23,7 @@ from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from tools.bagtools import Sample, START_NS, write_bag
 
@@ -38,11 +38,12 @@ def test_play_publishes_the_bag_in_order(tmp_path):
     rclpy.init(context=ctx)
     probe = rclpy.create_node('play_probe', context=ctx)
     got = {'w': [], 'm': []}
+    # Reliable, as play publishes: a best-effort probe may miss one when the machine is busy.
+    every = QoSProfile(depth=n, reliability=ReliabilityPolicy.RELIABLE)
     probe.create_subscription(WrenchStamped, '/shaft/wrench',
-                              lambda m: got['w'].append(m.wrench.force.x),
-                              qos_profile_sensor_data)
+                              lambda m: got['w'].append(m.wrench.force.x), every)
     probe.create_subscription(Vector3Stamped, '/shaft/misalignment',
-                              lambda m: got['m'].append(m.vector.y), qos_profile_sensor_data)
+                              lambda m: got['m'].append(m.vector.y), every)
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(probe)
     proc = subprocess.Popen([sys.executable, '-m', 'tdirb_ros.cli', 'play', str(bag),
