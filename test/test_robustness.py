@@ -14,6 +14,7 @@
 
 """Every solve converges or says why, within a bound: seeded sweeps, light loads, chains."""
 
+import copy
 import math
 import warnings
 
@@ -107,7 +108,7 @@ def test_light_loads_with_play_converge_from_a_heavier_load(loads, play):
 
 # Seeded combined light loads (light_cases(50)) at 100 um of play whose lowering from 10 kN
 # ends at a fold of its friction-held branch: all three ended at the 2 s bound before the
-# friction was raised from a frictionless solve (now raised first: 190, 164 and 467
+# friction was raised from a frictionless solve (now raised first: 188, 212 and 380
 # evaluations).
 FOLDED_LIGHT_CASES = (18, 27, 24)
 
@@ -118,7 +119,7 @@ def test_light_loads_with_play_past_a_fold_solved_by_raising_the_friction():
 
 
 # Two of those whose friction raise itself folds back short of the full friction: they
-# converge only along the curve past the fold (folds.past_folds; 663 and 406 evaluations;
+# converge only along the curve past the fold (folds.past_folds; 755 and 444 evaluations;
 # 48 ended at the 2 s bound without it).
 PAST_A_FOLD_CASES = (48, 5)
 
@@ -127,49 +128,93 @@ def test_light_loads_with_play_whose_friction_raise_folds_go_past_the_fold():
     _check_light_cases_with_play(PAST_A_FOLD_CASES, max_evaluations=2 * 1700)
 
 
-# A light load at 200 um of play whose raise's corrector crosses the full friction (to 3.27
-# decades from 2.88; it was then kept, the curve headed back, and the fast path at the end
-# was tried from it unchanged until the bound, 2 500 evaluations): finished at the end from
-# between the two points (1 072 evaluations).
-CROSSING_CORRECTOR_CASE = 10
+# A light load at 200 um of play whose raise's corrector crosses the full friction three
+# times. A point past the end was once kept: the curve headed back and the fast path at the
+# end was tried from it unchanged (case 10, then, until the bound, 2 500 evaluations); this
+# one ends `frictionless` that way (1 672). Finished at the end from between the two points:
+# 1 206 evaluations.
+CROSSING_CORRECTOR_CASE = 16
 
 
 def test_a_corrector_that_crosses_the_end_of_the_raise_finishes_there():
-    _check_light_cases_with_play((CROSSING_CORRECTOR_CASE,), max_evaluations=2 * 1072,
+    _check_light_cases_with_play((CROSSING_CORRECTOR_CASE,), max_evaluations=2 * 1206,
                                  config=BearingConfig().with_overrides(
                                      {'raceway_clearance_m': 200e-6}))
 
 
 # Light loads on the frictionless TRB pair with 50 um of play whose lowering creeps: the
-# nested Newton with exactly balanced rollers descends the energy (11, 28, 42 and 48: 472,
-# 1 369, 453 and 379 evaluations). Without the rollers' ray steps (rollers.RAY_BELOW_N) an
+# nested Newton with exactly balanced rollers descends the energy (11, 28, 42 and 48: 443,
+# 562, 451 and 373 evaluations). Without the rollers' ray steps (rollers.RAY_BELOW_N) an
 # edge roller of ~0.2 N touching one ring froze in cases 28 and 48 (max_iterations at 2 995,
 # fast_failed at 1 848).
 FRICTIONLESS_PLAY_CASES = (11, 28, 42, 48)
 
 
-# Another (seed SEED + 2) whose nested Newton stalls at a ring residual of 1.5e-5: it gives up
-# after ten iterations without progress (newton.STALL_EXIT_SPAN) and the fast path finishes
-# it (493 evaluations).
-STALLED_FRICTIONLESS_CASE = (SEED + 2, 41)
+# Another (seed SEED + 1) whose nested Newton from the lowering's lowest state stalls at a
+# ring residual of 1.7e-5: it gives up after ten iterations without progress
+# (newton.STALL_EXIT_SPAN, 660 evaluations) and the next starts converge fully (1 775).
+# Without the exit it ends converged_stalled (700), within the stall tolerance only.
+STALLED_FRICTIONLESS_CASE = (SEED + 1, 37)
 
 
-def test_a_stalled_nested_newton_is_finished_by_the_fast_path():
+def test_a_stalled_nested_newton_gives_up_for_the_next_start():
     seed, index = STALLED_FRICTIONLESS_CASE
-    _check_light_cases_with_play((index,), max_evaluations=2 * 493, seed=seed,
-                                 config=load_config('trb_pair_example',
-                                                    {'raceway_clearance_m': 50e-6}))
+    r, = _check_light_cases_with_play((index,), max_evaluations=2 * 1775, seed=seed,
+                                      config=load_config('trb_pair_example',
+                                                         {'raceway_clearance_m': 50e-6}))
+    assert r.status is SolveStatus.CONVERGED, r.status
 
 
 def test_frictionless_light_loads_with_play_descend_the_energy():
-    _check_light_cases_with_play(FRICTIONLESS_PLAY_CASES, max_evaluations=2 * 1369,
+    _check_light_cases_with_play(FRICTIONLESS_PLAY_CASES, max_evaluations=2 * 562,
                                  config=load_config('trb_pair_example',
                                                     {'raceway_clearance_m': 50e-6}))
+
+
+def test_a_ray_step_moves_each_roller_along_its_own_step(monkeypatch):
+    # The roller Newton hands ray_steps the rollers still pending after the full step, a
+    # subset of those it stepped: each must be judged and moved along its own row of the
+    # step, so a batch gives every roller what it gets alone. Recorded from case 28 of the
+    # frictionless-play cases, whose solve ray-steps (and once dotted a roller's residual
+    # with another roller's step).
+    from tdirb_ros.core.rollers import RAY_TOLERANCE, RollerSolver
+    calls, ray_steps = [], RollerSolver.ray_steps
+
+    def record(self, rs, *args):
+        calls.append((rs,) + copy.deepcopy(args))   # the roller Newton changes them later
+        return ray_steps(self, rs, *args)
+
+    monkeypatch.setattr(RollerSolver, 'ray_steps', record)
+    model = BearingModel(load_config('trb_pair_example', {'raceway_clearance_m': 50e-6}))
+    model.solve(light_cases(FRICTIONLESS_PLAY_CASES[1] + 1)[FRICTIONLESS_PLAY_CASES[1]],
+                options=SolverOptions(max_time_s=RUNAWAY_S))
+    monkeypatch.undo()
+    solver, subsets = model.rollers, 0
+    for rs, u, w, ev, idx, pending, step, alpha, locked, load, ev_full in calls:
+        p_idx = np.nonzero(pending)[0]
+        if p_idx.size == idx.size:
+            continue
+        subsets += 1
+        w_all, ev_all, pending_all, alpha_all = copy.deepcopy((w, ev, pending, alpha))
+        solver.ray_steps(rs, u, w_all, ev_all, idx, pending_all, step, alpha_all, locked, load,
+                         ev_full)
+        for k, j in enumerate(p_idx):
+            w_one, ev_one = copy.deepcopy((w, ev))
+            pending_one, alpha_one = np.ones(1, dtype=bool), alpha[j:j + 1].copy()
+            solver.ray_steps(rs, u, w_one, ev_one, idx[j:j + 1], pending_one, step[j:j + 1],
+                             alpha_one, locked, load, ev_full.subset(np.arange(p_idx.size) == k))
+            # A batch bisects until its last roller is within RAY_TOLERANCE, so a roller may
+            # be refined further than alone, within its own bracket.
+            assert pending_all[j] == pending_one[0], (k, j)
+            assert abs(alpha_all[j] - alpha_one[0]) <= RAY_TOLERANCE * alpha_one[0], (k, j)
+            assert np.allclose(w_all[idx[j]], w_one[idx[j]], rtol=0.0,
+                               atol=RAY_TOLERANCE * np.abs(step[j]).max()), (k, j)
+    assert subsets > 0
 
 
 # Case 37's continuation corrector was once thrown hundreds of decades of friction off (an
 # overflow warning in the family's 10^t): its moves are now kept within reach of the arc. It
-# has ended past the folds (2 317, 1 059 and now 1 182 evaluations), frictionless (3 011, another
+# has ended past the folds (2 317, 1 059, 1 182 and now 1 121 evaluations), frictionless (3 011, another
 # numpy build) and by the lowering alone (78): near folds the path follows the last digits,
 # so the cases that go past a fold are run under the same watch.
 THROWN_CORRECTOR_CASES = (37,) + PAST_A_FOLD_CASES
@@ -230,7 +275,7 @@ def test_a_continuation_past_folds_keeps_its_corrector_in_reach():
 # Light loads with play whose continuations past the folds once stopped at their evaluation
 # bound (folds.MAX_EVALUATIONS) and ended with the frictionless equilibrium, said so (3 192
 # and 3 141 evaluations); with the rollers' response in the bordered system they reach the
-# friction (now 1 219 and 1 113). Near folds the path follows the last digits (of the CPU's
+# friction (now 1 134 and 1 072). Near folds the path follows the last digits (of the CPU's
 # vector arithmetic too), so either end is allowed; the bound and the frictionless state are
 # not left to chance.
 FRICTIONLESS_FALLBACK_CASES = (35, 38)
@@ -288,13 +333,15 @@ def _check_frictionless_state(plain, case, r, options):
 def _check_light_cases_with_play(indices, max_evaluations, config=None, seed=SEED):
     model = BearingModel(config or BearingConfig().with_overrides(
         {'raceway_clearance_m': 100e-6}))
-    cases = light_cases(max(indices) + 1, seed)
+    cases, results = light_cases(max(indices) + 1, seed), []
     for i in indices:
         r = model.solve(cases[i], options=SolverOptions(max_time_s=RUNAWAY_S))
         assert r.converged, (i, r.status)
         assert r.evaluations <= max_evaluations, (i, r.evaluations)
         f_ref = max(np.linalg.norm(cases[i].loads[:3]), 1e3)
         assert outer_ring_imbalance(model, r) <= 1e-5 + FLOATING_ROLLERS_N / f_ref, i
+        results.append(r)
+    return results
 
 
 def test_zero_load_from_a_warm_start_is_the_unloaded_bearing(paper_model):

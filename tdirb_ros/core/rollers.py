@@ -301,7 +301,9 @@ class RollerSolver:
         held = np.where(locked[at], 0.0, 1.0)
 
         def slope(r, k):
-            return (r[:, 0] * step[k, 0] + r[:, 1] * step[k, 1] + held[k] * r[:, 2] * step[k, 2])
+            # k counts the pending rollers; their rows of the step are p_idx[k].
+            d = step[p_idx[k]]
+            return r[:, 0] * d[:, 0] + r[:, 1] * d[:, 1] + held[k] * r[:, 2] * d[:, 2]
 
         k = np.nonzero((load[at] < RAY_BELOW_N) &
                        (slope(ev.r[at], np.arange(at.size)) * slope(ev_full.r, np.arange(at.size))
