@@ -142,6 +142,21 @@ def test_a_corrector_that_crosses_the_end_of_the_raise_finishes_there():
                                      {'raceway_clearance_m': 200e-6}))
 
 
+def test_a_raise_whose_fast_steps_overshoot_goes_along_the_curve_to_the_end():
+    # Mx = 1 N m at 200 um of play: the frictionless state floats on 46 rollers, most under
+    # 1e-4 N (residual 3.3e-6, converged_stalled), and the fast path's full steps overshoot
+    # from it at any friction (1.1 at none, 3e2 at the raise's first). Along the curve from
+    # that state the continuation gets within 1e-4 decades of the end, the fast path failing
+    # at each try; a brief nested Newton there converges (stalled at 6.6e-6, 1 039
+    # evaluations). Without either: `frictionless` (780 and 1 152 evaluations).
+    model = BearingModel(BearingConfig().with_overrides({'raceway_clearance_m': 200e-6}))
+    r = model.solve(LoadCase.from_components(mx=1.0),
+                    options=SolverOptions(max_time_s=RUNAWAY_S))
+    assert r.converged, r.status
+    assert r.evaluations <= 2 * 1039
+    assert outer_ring_imbalance(model, r) <= 1e-5 + FLOATING_ROLLERS_N / 1e3
+
+
 # Light loads on the frictionless TRB pair with 50 um of play whose lowering creeps: the
 # nested Newton with exactly balanced rollers descends the energy (11, 28, 42 and 48: 443,
 # 562, 451 and 373 evaluations). Without the rollers' ray steps (rollers.RAY_BELOW_N) an

@@ -27,6 +27,7 @@ the corrector). Units: N / mm / rad; t is dimensionless.
 
 from __future__ import annotations
 
+import dataclasses
 from types import SimpleNamespace
 
 import numpy as np
@@ -35,7 +36,7 @@ from .attempts import Bounds
 from .linalg import max_abs
 from .loadcase import SolverOptions
 from .newton import (Attempt, condense, FAST_GROWTH, FAST_HALVINGS, fast_newton,
-                     FAST_ROLLER_REACH, RING_STEP_LIMITS, scales, settled_rollers,
+                     FAST_ROLLER_REACH, nested_newton, RING_STEP_LIMITS, scales, settled_rollers,
                      SMALL_ROLLER_LOAD)
 from .results import SolveStatus
 from .rollers import clip_to_ring
@@ -60,6 +61,9 @@ MAX_EVALUATIONS = 2000
 # holds in (a nearly singular bordered system; it can send t hundreds of decades off): the
 # arc is halved instead.
 CORRECTOR_REACH = 4.0
+# A continuation that ended this close to its end (in t) without the fast path finishing it
+# gets a nested Newton of at most END_ITERATIONS at the end.
+NEAR_END, END_ITERATIONS = 1e-2, 20
 
 
 class _Point:
@@ -132,6 +136,18 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
             arc *= 0.5
         else:
             point, arc = found, min(2.0 * arc, MAX_ARC)
+    if t_end - point.t <= NEAR_END:
+        # The fast path at the end failed from every point, however close (a ring floating
+        # on rollers at the load floor: its full steps overshoot): a brief nested Newton,
+        # whose steps are searched, from the last point.
+        loads, context = family(t_end)
+        with context:
+            out = nested_newton(rollers, loads, free, point.delta, point.w,
+                                dataclasses.replace(opts, max_iterations=END_ITERATIONS),
+                                bounds)
+        spent[:] += (out.iterations, out.roller_iterations)
+        if out.status.converged:
+            return out._replace(iterations=int(spent[0]), roller_iterations=int(spent[1]))
     return start._replace(delta=point.delta, w=point.w, status=SolveStatus.FAST_FAILED,
                           evaluation=point.ev, iterations=int(spent[0]),
                           roller_iterations=int(spent[1]), residual=point.err)

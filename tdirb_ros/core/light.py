@@ -34,7 +34,7 @@ import math
 
 from .attempts import in_steps
 from .folds import past_folds
-from .newton import cold_start, fast_newton, nested_newton, PERSISTENT_FREEZE_BELOW, scales
+from .newton import Attempt, cold_start, fast_newton, nested_newton, PERSISTENT_FREEZE_BELOW, scales
 
 # A load below this (N; the largest of |F| and |M| / r_C) is first solved at this load and
 # then lowered: from cold, light loads creep (BENCHMARKS.md).
@@ -60,7 +60,8 @@ def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log):
     ring goes where its play lets it; from there the friction comes in as the
     mobilisation load falls from FRICTION_RAISE_DECADES above the case's ``q_m``, each
     step a warm fast solve, halved when it fails; where that branch folds back too, along
-    its curve past the fold (:func:`.folds.past_folds`). Returns (the converged attempt
+    its curve past the fold (:func:`.folds.past_folds`), and where the first step fails
+    already, along the curve from the frictionless state. Returns (the converged attempt
     at ``q_m`` (in ``log``) or None, and the frictionless result when it converged, else
     None).
     """
@@ -89,10 +90,16 @@ def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log):
 
     out = raised(plain.state, 0.0, 0.0)
     log.count(out)
-    if not out.status.converged:
-        return None, plain
-    out, done = in_steps(out, FRICTION_RAISE_DECADES, MIN_DECADE_STEP, raised, log,
-                         bounds)
+    if out.status.converged:
+        out, done = in_steps(out, FRICTION_RAISE_DECADES, MIN_DECADE_STEP, raised, log,
+                             bounds)
+    else:
+        # Its full steps overshoot already there (a ring floating on rollers at the load
+        # floor): along the curve from the frictionless state itself.
+        delta, w, cm = plain.state.delta, plain.state.w, model.contact
+        with family(0.0)[1]:
+            ev = cm.evaluate(cm.rollers, cm.u(delta) - w, w)
+        out, done = Attempt(delta, w, plain.status, 0, 0, plain.residual, ev), 0.0
     if done < FRICTION_RAISE_DECADES:
         # Its branch folds back short of the case's own friction: along the curve past it.
         out = past_folds(model.rollers, family, free, out, done, FRICTION_RAISE_DECADES,
