@@ -27,7 +27,7 @@ from scipy.optimize import linprog
 
 from tdirb_ros.core import BearingConfig, BearingModel, load_config, LoadCase
 from tdirb_ros.core.contact import hertz_pressure
-from tdirb_ros.core.newton import load_measure
+from tdirb_ros.core.ring import load_measure
 from tdirb_ros.core.units import DISPLACEMENT_TO_INTERNAL, LOAD_TO_INTERNAL
 
 # A rib this stiff deflects < 1e-8 mm under the loads below: "rigid" to 1e-7 of the ring motion.

@@ -24,7 +24,7 @@ import pytest
 
 from tdirb_ros.core import BearingConfig, BearingModel, load_config, LoadCase, SolverOptions, \
     SolveStatus
-from tdirb_ros.core import folds, light, newton
+from tdirb_ros.core import folds, light, newton, ring
 from tdirb_ros.core.attempts import AttemptLog, Bounds, in_steps
 from tdirb_ros.core.units import LOAD_TO_INTERNAL
 from tools.robustness import CELLS, light_cases, ONE_ROW_CELLS, outer_ring_imbalance, \
@@ -259,7 +259,7 @@ def test_the_continuation_knows_how_the_rollers_answer_the_friction_raise(paper_
     r = model.solve(case, options=SolverOptions(max_time_s=RUNAWAY_S))
     assert r.converged
     loads = np.array(case.loads) * LOAD_TO_INTERNAL
-    sc = newton.scales(model.rollers, loads, case.free)
+    sc = ring.scales(model.rollers, loads, case.free)
     q_m = model.contact.light_load_mobilisation(sc.f_ref)
     assert q_m > 0.0
 
@@ -492,10 +492,10 @@ def test_a_failed_continuation_step_is_never_tried_again_unchanged():
     def attempt(prev, done, to):
         tried.append((done, to))
         status = SolveStatus.CONVERGED if to - done <= 0.02 else SolveStatus.FAST_FAILED
-        return newton.Attempt(prev.delta, prev.w, status, 1, 1, 0.0, None)
+        return ring.Attempt(prev.delta, prev.w, status, 1, 1, 0.0, None)
 
-    start = newton.Attempt(np.zeros(5), np.zeros((1, 3)), SolveStatus.CONVERGED, 0, 0, 0.0,
-                           None)
+    start = ring.Attempt(np.zeros(5), np.zeros((1, 3)), SolveStatus.CONVERGED, 0, 0, 0.0,
+                         None)
     log = AttemptLog(np.zeros(5), np.ones(5, dtype=bool))
     out, reached = in_steps(start, 0.044, 1.0 / 64.0, attempt, log,
                             Bounds(SolverOptions(), lambda: 0.0))

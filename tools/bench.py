@@ -34,7 +34,7 @@ import numpy as np
 
 from tdirb_ros.atomic import atomic_path
 from tdirb_ros.core import BearingModel, LoadCase
-from tdirb_ros.core.newton import joint_step
+from tdirb_ros.core.ring import joint_step
 
 from .machine import cpu_model, StealMeter
 

@@ -35,10 +35,10 @@ import numpy as np
 from .attempts import Bounds
 from .linalg import max_abs
 from .loadcase import SolverOptions
-from .newton import (Attempt, condense, FAST_GROWTH, FAST_HALVINGS, fast_newton,
-                     FAST_ROLLER_REACH, nested_newton, RING_STEP_LIMITS, scales, settled_rollers,
-                     SMALL_ROLLER_LOAD)
+from .newton import (FAST_GROWTH, FAST_HALVINGS, fast_newton, FAST_ROLLER_REACH, nested_newton,
+                     RING_STEP_LIMITS, settled_rollers, SMALL_ROLLER_LOAD)
 from .results import SolveStatus
+from .ring import Attempt, condense, scales
 from .rollers import clip_to_ring
 
 # Step along the curve, in ring step limits (RING_STEP_LIMITS) and units of t together: the
@@ -61,8 +61,9 @@ MAX_EVALUATIONS = 2000
 # holds in (a nearly singular bordered system; it can send t hundreds of decades off): the
 # arc is halved instead.
 CORRECTOR_REACH = 4.0
-# A continuation that ended this close to its end (in t) without the fast path finishing it
-# gets a nested Newton of at most END_ITERATIONS at the end.
+# A continuation that ended within NEAR_END of its end (in t) without the fast path finishing
+# it gets a nested Newton of at most END_ITERATIONS there; from further off, or unbounded,
+# those runs only spent work (docs/solver.md).
 NEAR_END, END_ITERATIONS = 1e-2, 20
 
 
@@ -176,7 +177,7 @@ def _bordered(rollers, family, point, sc, idx):
     Linearise at ``point``.
 
     Returns the (k, k+1) matrix [K_c  -c] of the free DOFs and t, and what the rollers' step
-    needs: the condensed right-hand side, x of :func:`.newton.condense` and A^-1 dR_w/dt.
+    needs: the condensed right-hand side, x of :func:`.ring.condense` and A^-1 dR_w/dt.
     """
     cm = rollers.contact
     loads, context = family(point.t + PARAMETER_STEP)

@@ -34,8 +34,8 @@ import math
 
 from .attempts import in_steps
 from .folds import past_folds
-from .newton import (Attempt, cold_start, fast_newton, nested_newton, PERSISTENT_FREEZE_BELOW,
-                     scales)
+from .newton import fast_newton, nested_newton, PERSISTENT_FREEZE_BELOW
+from .ring import Attempt, cold_start, scales
 
 # A load below this (N; the largest of |F| and |M| / r_C) is first solved at this load and
 # then lowered: from cold, light loads creep (BENCHMARKS.md).

@@ -274,7 +274,7 @@ class SolveResult:
 
 
 class FinalState(Protocol):
-    """The state a solve ended in (``newton.Attempt`` is one), in core units."""
+    """The state a solve ended in (``ring.Attempt`` is one), in core units."""
 
     delta: NDArray[np.float64]
     w: NDArray[np.float64]

@@ -48,10 +48,10 @@ from .geometry import build_geometry
 from .light import friction_raised, LIGHT_START_LOAD, lowered_load
 from .linalg import solve_batched
 from .loadcase import InputError, LoadCase, SolverOptions
-from .newton import (cold_start, continuation, fast_newton, FAST_ROLLER_REACH, joint_step,
-                     load_measure, nested_newton, PERSISTENT_FREEZE_BELOW, RING_STEP_LIMITS,
-                     scales, STALL_BELOW, stiffless_dof)
+from .newton import (continuation, fast_newton, FAST_ROLLER_REACH, nested_newton,
+                     PERSISTENT_FREEZE_BELOW, RING_STEP_LIMITS, STALL_BELOW)
 from .results import build_result, SolveResult, SolveState, SolveStatus, WarmCache
+from .ring import cold_start, joint_step, load_measure, scales, stiffless_dof
 from .rollers import clip_to_ring, RollerSolver
 from .units import DISPLACEMENT_TO_INTERNAL, LOAD_TO_INTERNAL
 
