@@ -34,6 +34,10 @@ from rosbags.rosbag2 import Reader
 
 # Time the publisher stays up after the last message (best-effort subscribers send no acks).
 LINGER_S = 0.5
+# Time given to the subscribers once every publisher sees one: a subscriber sees the
+# publisher later than the publisher sees it, and what is sent in between reaches it only while
+# it is among the last 10 (a busy machine lost the first of 20 messages at 200 per second).
+SETTLE_S = 0.5
 RELIABLE_10 = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST)
 
@@ -77,6 +81,8 @@ def _play(reader, bag, topics, rate, loop, wait_for_subscribers, args, log) -> i
         while time.monotonic() < deadline and any(
                 p.get_subscription_count() == 0 for p in pubs.values()):
             time.sleep(0.05)
+        if all(p.get_subscription_count() > 0 for p in pubs.values()):
+            time.sleep(SETTLE_S)
         while True:
             start_wall = time.monotonic()
             first = None

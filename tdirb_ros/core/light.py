@@ -63,9 +63,9 @@ def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log):
     mobilisation load falls from FRICTION_RAISE_DECADES above the case's ``q_m``, each
     step a warm fast solve, halved when it fails; where that branch folds back too, along
     its curve past the fold (:func:`.folds.past_folds`), and where the first step fails
-    already, along the curve from the frictionless state, if that lies on it. Returns (the converged attempt
-    at ``q_m`` (in ``log``) or None, and the frictionless result when it converged, else
-    None).
+    already, along the curve from the frictionless state, if that lies on it. Returns (the
+    converged attempt at ``q_m`` (in ``log``) or None, and the frictionless result when it
+    converged, else None).
     """
     twin = model.frictionless_twin()
     left = bounds.left(opts)
