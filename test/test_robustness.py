@@ -281,6 +281,30 @@ def test_the_continuation_knows_how_the_rollers_answer_the_friction_raise(paper_
     assert np.linalg.norm(matrix[:, -1] - rate) <= 1e-5 * np.linalg.norm(rate)
 
 
+def test_a_continuation_from_off_its_curve_ends_at_once(paper_model):
+    # Its corrector needs a start on the curve: from one off it (the frictionless state can
+    # be, once the friction is in: 2e-3 measured; here the cold start of a light load) every
+    # arc failed, down to the smallest, for nothing (from this one: 9 corrector and 44
+    # roller iterations).
+    model = paper_model
+    case = LoadCase.from_components(fx=3e3, fz=1e3)
+    loads = np.array(case.loads) * LOAD_TO_INTERNAL
+    sc = ring.scales(model.rollers, loads, case.free)
+    q_m = model.contact.light_load_mobilisation(sc.f_ref)
+
+    def family(t):                     # as the friction raise's
+        return loads, model.contact.mobilised_friction(q_m * 10.0 ** (3.0 - t))
+
+    delta, w = ring.cold_start(model.rollers, loads, case.free, np.zeros(5))
+    start = ring.Attempt(delta, w, SolveStatus.CONVERGED, 0, 0, 0.0, None)
+    options = SolverOptions(max_time_s=RUNAWAY_S)
+    out = folds.past_folds(model.rollers, family, case.free, start, 0.0, 3.0, options,
+                           Bounds(options, lambda: model.contact.evaluations))
+    assert out.status is SolveStatus.FAST_FAILED
+    assert out.residual >= folds.CORRECTOR_TOLERANCE
+    assert out.iterations == 0 and out.roller_iterations == 0
+
+
 def test_a_continuation_past_folds_keeps_its_corrector_in_reach():
     with warnings.catch_warnings():
         warnings.simplefilter('error')

@@ -82,8 +82,10 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
     Continue the solution ``start`` at ``t_start`` along its curve to ``t_end``.
 
     ``family(t)`` returns (loads (5,), a context manager under which the contact evaluates
-    the problem at t). Returns the fast path's attempt at ``t_end``, or the last point
-    reached with FAST_FAILED; its iteration counts include the work along the curve.
+    the problem at t); ``start.evaluation`` may be None (then evaluated at ``t_start``).
+    Returns the fast path's attempt at ``t_end``, or the last point reached with FAST_FAILED
+    (``start`` itself where it is off the curve: its ring residual at ``t_start`` not under
+    CORRECTOR_TOLERANCE); its iteration counts include the work along the curve.
     """
     spent = np.zeros(2, dtype=int)                        # ring and roller iterations
     cm = rollers.contact
@@ -94,7 +96,13 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
     scale = np.append(RING_STEP_LIMITS[idx], 1.0)        # (free DOFs, t) in like units
     point = _Point(start.delta, start.w, t_start)
     point.ev = start.evaluation
+    if point.ev is None:
+        with family(t_start)[1]:
+            point.ev = cm.evaluate(cm.rollers, cm.u(point.delta) - point.w, point.w)
     _ring(rollers, family, point, sc)
+    if not point.err < CORRECTOR_TOLERANCE:
+        return start._replace(status=SolveStatus.FAST_FAILED, evaluation=point.ev,
+                              residual=point.err)
     tangent = None
     arc = FIRST_ARC
 

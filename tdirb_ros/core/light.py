@@ -33,8 +33,7 @@ from __future__ import annotations
 import math
 
 from .attempts import in_steps
-from .folds import CORRECTOR_TOLERANCE, past_folds
-from .linalg import max_abs
+from .folds import past_folds
 from .newton import fast_newton, nested_newton, PERSISTENT_FREEZE_BELOW
 from .ring import Attempt, cold_start, scales
 
@@ -97,16 +96,11 @@ def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log):
                              bounds)
     else:
         # Its full steps overshoot already there (a ring floating on rollers at the load
-        # floor): along the curve from the frictionless state where that is on it. (Off it,
-        # brought onto it by a brief nested Newton, the continuation converged no case the
-        # lowering does not, at more work: docs/solver.md.)
-        delta, w, cm = plain.state.delta, plain.state.w, model.contact
-        with family(0.0)[1]:
-            ev = cm.evaluate(cm.rollers, cm.u(delta) - w, w)
-        err = max_abs((loads + cm.ring_force(ev)) * scales(model.rollers, loads, free).inverse)
-        if not err < CORRECTOR_TOLERANCE:
-            return None, plain
-        out, done = Attempt(delta, w, plain.status, 0, 0, err, ev), 0.0
+        # floor): along the curve from the frictionless state, where that lies on it. (Off
+        # it, brought onto it by a brief nested Newton, the continuation converged no case
+        # the lowering does not, at more work: docs/solver.md.)
+        out, done = Attempt(plain.state.delta, plain.state.w, plain.status, 0, 0,
+                            plain.residual, None), 0.0
     if done < FRICTION_RAISE_DECADES:
         # Its branch folds back short of the case's own friction: along the curve past it.
         out = past_folds(model.rollers, family, free, out, done, FRICTION_RAISE_DECADES,
