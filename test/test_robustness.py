@@ -205,19 +205,19 @@ def test_a_ray_step_moves_each_roller_along_its_own_step(monkeypatch):
                 options=SolverOptions(max_time_s=RUNAWAY_S))
     monkeypatch.undo()
     solver, subsets = model.rollers, 0
-    for rs, u, w, ev, idx, pending, step, alpha, locked, load, ev_full in calls:
+    for rs, u, w, ev, idx, pending, step, alpha, locked, load, r_full in calls:
         p_idx = np.nonzero(pending)[0]
         if p_idx.size == idx.size:
             continue
         subsets += 1
         w_all, ev_all, pending_all, alpha_all = copy.deepcopy((w, ev, pending, alpha))
         solver.ray_steps(rs, u, w_all, ev_all, idx, pending_all, step, alpha_all, locked, load,
-                         ev_full)
+                         r_full)
         for k, j in enumerate(p_idx):
             w_one, ev_one = copy.deepcopy((w, ev))
             pending_one, alpha_one = np.ones(1, dtype=bool), alpha[j:j + 1].copy()
             solver.ray_steps(rs, u, w_one, ev_one, idx[j:j + 1], pending_one, step[j:j + 1],
-                             alpha_one, locked, load, ev_full.subset(np.arange(p_idx.size) == k))
+                             alpha_one, locked, load, r_full[k:k + 1])
             # A batch bisects until its last roller is within RAY_TOLERANCE, so a roller may
             # be refined further than alone, within its own bracket.
             assert pending_all[j] == pending_one[0], (k, j)
@@ -258,13 +258,9 @@ def test_the_continuation_knows_how_the_rollers_answer_the_friction_raise(paper_
     case = LoadCase.from_components(fx=3e3, fz=1e3)     # light: friction mobilised
     r = model.solve(case, options=SolverOptions(max_time_s=RUNAWAY_S))
     assert r.converged
-    loads = np.array(case.loads) * LOAD_TO_INTERNAL
-    sc = ring.scales(model.rollers, loads, case.free)
-    q_m = model.contact.light_load_mobilisation(sc.f_ref)
+    loads, sc, q_m, family = _raise_family(model, case)
     assert q_m > 0.0
-
-    def family(t):
-        return loads, model.contact.mobilised_friction(q_m * 10.0 ** -t)
+    end = light.FRICTION_RAISE_DECADES  # the case's own friction
 
     def balanced(t):                   # the ring residual with the rollers rebalanced at t
         point = folds._Point(r.state.delta.copy(), r.state.w.copy(), t)
@@ -272,9 +268,9 @@ def test_the_continuation_knows_how_the_rollers_answer_the_friction_raise(paper_
         return folds._balanced(model.rollers, family, point, tight, np.zeros(2, dtype=int))
 
     idx = np.flatnonzero(case.free)
-    matrix, _ = folds._bordered(model.rollers, family, balanced(0.0), sc, idx)
+    matrix, _ = folds._bordered(model.rollers, family, balanced(end), sc, idx)
     h = 1e-5                           # decades; the rate is smooth in t at this state
-    rate = (balanced(h).r_g - balanced(-h).r_g)[idx] / (2.0 * h)
+    rate = (balanced(end + h).r_g - balanced(end - h).r_g)[idx] / (2.0 * h)
     assert np.linalg.norm(rate) > 0.0
     # 1e-5: 50x the 2e-7 measured (the column's forward difference over
     # folds.PARAMETER_STEP against this central one); the direct share alone was 0.93 off.
@@ -288,21 +284,24 @@ def test_a_continuation_from_off_its_curve_ends_at_once(paper_model):
     # roller iterations).
     model = paper_model
     case = LoadCase.from_components(fx=3e3, fz=1e3)
-    loads = np.array(case.loads) * LOAD_TO_INTERNAL
-    sc = ring.scales(model.rollers, loads, case.free)
-    q_m = model.contact.light_load_mobilisation(sc.f_ref)
-
-    def family(t):                     # as the friction raise's
-        return loads, model.contact.mobilised_friction(q_m * 10.0 ** (3.0 - t))
-
+    loads, _, _, family = _raise_family(model, case)
     delta, w = ring.cold_start(model.rollers, loads, case.free, np.zeros(5))
     start = ring.Attempt(delta, w, SolveStatus.CONVERGED, 0, 0, 0.0, None)
     options = SolverOptions(max_time_s=RUNAWAY_S)
-    out = folds.past_folds(model.rollers, family, case.free, start, 0.0, 3.0, options,
+    out = folds.past_folds(model.rollers, family, case.free, start, 0.0,
+                           light.FRICTION_RAISE_DECADES, options,
                            Bounds(options, lambda: model.contact.evaluations))
     assert out.status is SolveStatus.FAST_FAILED
     assert out.residual >= folds.CORRECTOR_TOLERANCE
     assert out.iterations == 0 and out.roller_iterations == 0
+
+
+def _raise_family(model, case):
+    # The friction raise of a light ``case``: (loads, scales, Q_m, its family) in core units.
+    loads = np.array(case.loads) * LOAD_TO_INTERNAL
+    sc = ring.scales(model.rollers, loads, case.free)
+    q_m = model.contact.light_load_mobilisation(sc.f_ref)
+    return loads, sc, q_m, light.raise_family(model, loads, q_m)
 
 
 def test_a_continuation_past_folds_keeps_its_corrector_in_reach():

@@ -106,11 +106,14 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
     tangent = None
     arc = FIRST_ARC
 
-    def finished(delta, w):
-        # The fast path at the end from (delta, w): its attempt with all the work, or None.
+    def finished(delta, w, nested=False):
+        # The fast path (or a brief nested Newton) at the end from (delta, w): its attempt
+        # with all the work, or None.
         loads, context = family(t_end)
         with context:
-            out = fast_newton(rollers, loads, free, delta, w, delta, opts)
+            out = nested_newton(rollers, loads, free, delta, w, dataclasses.replace(
+                opts, max_iterations=END_ITERATIONS), bounds) if nested \
+                else fast_newton(rollers, loads, free, delta, w, delta, opts)
         spent[:] += (out.iterations, out.roller_iterations)
         if not out.status.converged:
             return None
@@ -149,14 +152,9 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
         # The fast path at the end failed from every point, however close (a ring floating
         # on rollers at the load floor: its full steps overshoot): a brief nested Newton,
         # whose steps are searched, from the last point.
-        loads, context = family(t_end)
-        with context:
-            out = nested_newton(rollers, loads, free, point.delta, point.w,
-                                dataclasses.replace(opts, max_iterations=END_ITERATIONS),
-                                bounds)
-        spent[:] += (out.iterations, out.roller_iterations)
-        if out.status.converged:
-            return out._replace(iterations=int(spent[0]), roller_iterations=int(spent[1]))
+        out = finished(point.delta, point.w, nested=True)
+        if out is not None:
+            return out
     return start._replace(delta=point.delta, w=point.w, status=SolveStatus.FAST_FAILED,
                           evaluation=point.ev, iterations=int(spent[0]),
                           roller_iterations=int(spent[1]), residual=point.err)

@@ -81,9 +81,7 @@ def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log):
     if log.add(out).status.converged:
         return out, plain
 
-    def family(t):                  # the case with the friction raised by t decades
-        return loads, model.contact.mobilised_friction(
-            q_m * 10.0 ** (FRICTION_RAISE_DECADES - t))
+    family = raise_family(model, loads, q_m)
 
     def raised(prev, _, to):
         with family(to)[1]:
@@ -109,6 +107,19 @@ def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log):
             log.count(out)
             return None, plain
     return log.add(out), plain
+
+
+def raise_family(model, loads, q_m):
+    """
+    Return the raise's family: t -> (loads, the friction raised by t decades).
+
+    At t = 0 the mobilisation load is FRICTION_RAISE_DECADES above ``q_m``; at t =
+    FRICTION_RAISE_DECADES it is the case's own.
+    """
+    def family(t):
+        return loads, model.contact.mobilised_friction(
+            q_m * 10.0 ** (FRICTION_RAISE_DECADES - t))
+    return family
 
 
 def lowered_load(model, loads, free, prescribed, target, opts, bounds, log, factor, brief,

@@ -242,7 +242,7 @@ class RollerSolver:
                 pending[p_idx[ok]] = False
                 if halving == 0 and pending.any():
                     self.ray_steps(rs, u, w, ev, idx, pending, step, alpha, locked, load,
-                                   ev_try.subset(~ok))
+                                   ev_try.r[~ok])
                 if not pending.any():
                     break
                 if halving == MAX_HALVINGS and not fallback:
@@ -282,7 +282,7 @@ class RollerSolver:
         return w, ev, not active.any(), frozen, locked, max_iterations
 
     def ray_steps(self, rs: RollerSet, u, w, ev: Evaluation, idx, pending, step, alpha,
-                  locked, load, ev_full: Evaluation):
+                  locked, load, r_full):
         """
         Send light rollers whose full step overshoots to where their work along it turns.
 
@@ -292,36 +292,35 @@ class RollerSolver:
         its equilibrium is the least potential energy, and ``r . step`` is minus the energy's
         slope along the step; with friction there is no potential, but below about 1 N the
         mobilised friction of a light bearing load is a small share of the roller's load
-        (docs/model.md). Where ``r . step`` turns within the full step (``ev_full``), the
-        roller goes to the turn (bisection, to RAY_TOLERANCE of the step). Updates ``w``,
-        ``ev``, ``pending`` and ``alpha`` (the share of the step taken) in place.
+        (docs/model.md). Where ``r . step`` turns within the full step (``r_full``: the
+        residuals there of the pending rollers), the roller goes to the turn (bisection, to
+        RAY_TOLERANCE of the step). Updates ``w``, ``ev``, ``pending`` and ``alpha`` (the
+        share of the step taken) in place.
         """
         p_idx = np.nonzero(pending)[0]
         at = idx[p_idx]
-        held = np.where(locked[at], 0.0, 1.0)
 
-        def slope(r, k):
-            # k counts the pending rollers; their rows of the step are p_idx[k].
-            d = step[p_idx[k]]
-            return r[:, 0] * d[:, 0] + r[:, 1] * d[:, 1] + held[k] * r[:, 2] * d[:, 2]
+        def slope(r, k):                # along the step rows of pending rollers k
+            d, tilt = step[p_idx[k]], ~locked[at[k]]
+            return r[:, 0] * d[:, 0] + r[:, 1] * d[:, 1] + tilt * r[:, 2] * d[:, 2]
 
-        k = np.nonzero((load[at] < RAY_BELOW_N) &
-                       (slope(ev.r[at], np.arange(at.size)) * slope(ev_full.r, np.arange(at.size))
-                        < 0.0))[0]
+        every = np.arange(at.size)
+        k = np.nonzero((load[at] < RAY_BELOW_N)
+                       & (slope(ev.r[at], every) * slope(r_full, every) < 0.0))[0]
         if k.size == 0:
             return
-        sel = at[k]
+        sel, rows = at[k], step[p_idx[k]]
         sub_rs, s0 = rs.subset(sel), slope(ev.r[sel], k)
         lo, hi = np.zeros(k.size), np.ones(k.size)
         for _ in range(RAY_BISECTIONS):
             mid = 0.5 * (lo + hi)
-            w_mid = w[sel] + mid[:, None] * step[p_idx[k]]
+            w_mid = w[sel] + mid[:, None] * rows
             s_mid = slope(self.contact.evaluate(sub_rs, u[sel] - w_mid, w_mid).r, k)
             before = np.sign(s_mid) == np.sign(s0)
             lo, hi = np.where(before, mid, lo), np.where(before, hi, mid)
             if (hi - lo <= RAY_TOLERANCE * hi).all():
                 break
-        w[sel] += hi[:, None] * step[p_idx[k]]
+        w[sel] += hi[:, None] * rows
         ev.take(sel, self.contact.evaluate(sub_rs, u[sel] - w[sel], w[sel]))
         pending[p_idx[k]] = False
         alpha[p_idx[k]] = hi

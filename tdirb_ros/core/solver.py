@@ -195,7 +195,7 @@ class BearingModel:
             lowered, lowest = lowered_load(
                 self, loads, free, prescribed, delta, opts, bounds, log,
                 LIGHT_START_LOAD / measure,
-                dataclasses.replace(opts, max_iterations=DIRECT_PLAY_ITERATIONS), COLD_HANDOFF)
+                _brief(opts), COLD_HANDOFF)
             if lowered is not None:
                 out = log.add(lowered)
         if light and self.geometry.clearance > 0.0 and not settled():
@@ -207,7 +207,7 @@ class BearingModel:
                 # fast steps stall there on edge rollers, close to the end). No roller is
                 # kept frozen: each trial retries them all (a frozen edge roller of under
                 # 1 N left 6e-4 of F_ref where its ray step balances it).
-                for begin in ([] if lowest is None else [(lowest.delta, lowest.w)]) + [cold]:
+                for begin in [cold] if lowest is None else [(lowest.delta, lowest.w), cold]:
                     if not settled():
                         out = self._nested(loads, free, begin, 0.0, delta, opts, bounds, log,
                                            exact_rollers=True)[0]
@@ -226,7 +226,7 @@ class BearingModel:
             if not free[3:].any():
                 # Tilts held: the cold start that takes up the play lands most cases in a few
                 # iterations (free tilts let the ring rock in its play: those do not).
-                brief = dataclasses.replace(opts, max_iterations=DIRECT_PLAY_ITERATIONS)
+                brief = _brief(opts)
                 out = log.add(self._cold_handoff(loads, free, *cold, brief, bounds,
                                                  PLAY_HANDOFF)[0])
             if not settled():
@@ -351,7 +351,7 @@ class BearingModel:
         # First the whole play at once: the exact first-order prediction, then the cold
         # hand-off from there, briefly (it lands most cases in a few iterations); else steps.
         delta, w = self._play_predictor(out, loads, free, play)
-        brief = dataclasses.replace(opts, max_iterations=DIRECT_PLAY_ITERATIONS)
+        brief = _brief(opts)
         direct, _ = self._cold_handoff(loads, free, delta, w, brief, bounds, handoff)
         log.count(direct)
         if direct.status.converged:
@@ -442,3 +442,8 @@ def _warm_state(start: Optional[SolveState], n: int):
             or not math.isfinite(float(start.delta.sum()) + float(start.w.sum())):
         return None
     return start.delta, start.w
+
+
+def _brief(opts: SolverOptions) -> SolverOptions:
+    """``opts`` for a brief run: DIRECT_PLAY_ITERATIONS outer iterations."""
+    return dataclasses.replace(opts, max_iterations=DIRECT_PLAY_ITERATIONS)
