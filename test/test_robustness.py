@@ -165,6 +165,10 @@ def test_a_raise_whose_fast_steps_overshoot_goes_along_the_curve_to_the_end():
 FRICTIONLESS_PLAY_CASES = (11, 28, 42, 48)
 
 
+def _pair_with_play():
+    return load_config('trb_pair_example', {'raceway_clearance_m': 50e-6})
+
+
 # Another (seed SEED + 1) whose nested Newton from the lowering's lowest state stalls at a
 # ring residual of 1.7e-5: it gives up after ten iterations without progress
 # (newton.STALL_EXIT_SPAN, 660 evaluations) and the next starts converge fully (1 775).
@@ -175,15 +179,13 @@ STALLED_FRICTIONLESS_CASE = (SEED + 1, 37)
 def test_a_stalled_nested_newton_gives_up_for_the_next_start():
     seed, index = STALLED_FRICTIONLESS_CASE
     r, = _check_light_cases_with_play((index,), max_evaluations=2 * 1775, seed=seed,
-                                      config=load_config('trb_pair_example',
-                                                         {'raceway_clearance_m': 50e-6}))
+                                      config=_pair_with_play())
     assert r.status is SolveStatus.CONVERGED, r.status
 
 
 def test_frictionless_light_loads_with_play_descend_the_energy():
     _check_light_cases_with_play(FRICTIONLESS_PLAY_CASES, max_evaluations=2 * 562,
-                                 config=load_config('trb_pair_example',
-                                                    {'raceway_clearance_m': 50e-6}))
+                                 config=_pair_with_play())
 
 
 def test_a_ray_step_moves_each_roller_along_its_own_step(monkeypatch):
@@ -200,7 +202,7 @@ def test_a_ray_step_moves_each_roller_along_its_own_step(monkeypatch):
         return ray_steps(self, rs, *args)
 
     monkeypatch.setattr(RollerSolver, 'ray_steps', record)
-    model = BearingModel(load_config('trb_pair_example', {'raceway_clearance_m': 50e-6}))
+    model = BearingModel(_pair_with_play())
     model.solve(light_cases(FRICTIONLESS_PLAY_CASES[1] + 1)[FRICTIONLESS_PLAY_CASES[1]],
                 options=SolverOptions(max_time_s=RUNAWAY_S))
     monkeypatch.undo()
