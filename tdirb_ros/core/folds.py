@@ -83,7 +83,8 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
 
     ``family(t)`` returns (loads (5,), a context manager under which the contact evaluates
     the problem at t); ``start.evaluation`` may be None (then evaluated at ``t_start``).
-    Returns the fast path's attempt at ``t_end``, or the last point reached with FAST_FAILED
+    Returns the attempt at ``t_end`` (the fast path's; within NEAR_END of it, where that keeps
+    failing, a brief nested Newton's), or the last point reached with FAST_FAILED
     (``start`` itself where it is off the curve: its ring residual at ``t_start`` not under
     CORRECTOR_TOLERANCE); its iteration counts include the work along the curve.
     """
