@@ -128,70 +128,62 @@ def test_light_loads_with_play_whose_friction_raise_folds_go_past_the_fold():
     _check_light_cases_with_play(PAST_A_FOLD_CASES, max_evaluations=2 * 1700)
 
 
-# A light load at 200 um of play whose raise's corrector crosses the full friction three
-# times. A point past the end was once kept: the curve headed back and the fast path at the
-# end was tried from it unchanged (case 10, then, until the bound, 2 500 evaluations); this
-# one ends `frictionless` that way (1 672). Finished at the end from between the two points:
-# 1 206 evaluations.
-CROSSING_CORRECTOR_CASE = 16
+# A light load at 100 um of play (seed SEED + 1) whose raise's corrector crosses the full
+# friction. A point past the end was once kept: the curve headed back and the fast path at the
+# end was tried from it unchanged (until the bound); this one ends `frictionless` that way
+# (1 797 evaluations). Finished at the end from between the two points: 541.
+CROSSING_CORRECTOR_CASE = (SEED + 1, 13)
 
 
 def test_a_corrector_that_crosses_the_end_of_the_raise_finishes_there():
-    _check_light_cases_with_play((CROSSING_CORRECTOR_CASE,), max_evaluations=2 * 1206,
-                                 config=BearingConfig().with_overrides(
-                                     {'raceway_clearance_m': 200e-6}))
+    seed, index = CROSSING_CORRECTOR_CASE
+    _check_light_cases_with_play((index,), max_evaluations=2 * 541, seed=seed)
 
 
-def test_a_raise_whose_fast_steps_overshoot_goes_along_the_curve_to_the_end():
-    # Mx = 1 N m at 200 um of play: the frictionless state floats on 46 rollers, most under
-    # 1e-4 N (residual 3.3e-6, converged_stalled), and the fast path's full steps overshoot
-    # from it at any friction (1.1 at none, 3e2 at the raise's first). Along the curve from
-    # that state the continuation gets within 1e-4 decades of the end, the fast path failing
-    # at each try; a brief nested Newton there converges (stalled at 6.6e-6, 1 039
-    # evaluations). Without either: `frictionless` (780 and 1 152 evaluations).
+@pytest.mark.parametrize('component', ['mx', 'my'])
+def test_a_light_moment_at_200_um_of_play_converges(component):
+    # 1 N m about either tilt axis: the frictionless state floats on ~46 rollers, most under
+    # 1e-4 N. From the 10 kN start Mx took 1 039 evaluations and My ended `frictionless`
+    # (1 424); from the heavier start with play (light.start_load) 99 and 97.
     model = BearingModel(BearingConfig().with_overrides({'raceway_clearance_m': 200e-6}))
-    r = model.solve(LoadCase.from_components(mx=1.0),
+    r = model.solve(LoadCase.from_components(**{component: 1.0}),
                     options=SolverOptions(max_time_s=RUNAWAY_S))
     assert r.converged, r.status
-    assert r.evaluations <= 2 * 1039
+    assert r.evaluations <= 2 * 99
     assert outer_ring_imbalance(model, r) <= 1e-5 + FLOATING_ROLLERS_N / 1e3
 
 
 # Light loads on the frictionless TRB pair with 50 um of play whose lowering creeps: the
-# nested Newton with exactly balanced rollers descends the energy (11, 28, 42 and 48: 443,
-# 562, 451 and 373 evaluations). Without the rollers' ray steps (rollers.RAY_BELOW_N) an
-# edge roller of ~0.2 N touching one ring froze in cases 28 and 48 (max_iterations at 2 995,
-# fast_failed at 1 848).
-FRICTIONLESS_PLAY_CASES = (11, 28, 42, 48)
+# nested Newton with exactly balanced rollers descends the energy (17, 15, 30 and 6: 255, 378,
+# 392 and 326 evaluations; without it 2 720, 964, 1 167 and 636). Without the rollers' ray
+# steps (rollers.RAY_BELOW_N) 17 took 2 670 and 15 ended at max_iterations (3 451).
+FRICTIONLESS_PLAY_CASES = (17, 15, 30, 6)
 
 
 def _pair_with_play():
     return load_config('trb_pair_example', {'raceway_clearance_m': 50e-6})
 
 
-# Another (seed SEED + 1) whose nested Newton from the lowering's lowest state stalls at a
-# ring residual of 1.7e-5: it gives up after ten iterations without progress
-# (newton.STALL_EXIT_SPAN, 660 evaluations) and the next starts converge fully (1 775).
-# Without the exit it ends converged_stalled (700), within the stall tolerance only.
-STALLED_FRICTIONLESS_CASE = (SEED + 1, 37)
-
-
-def test_a_stalled_nested_newton_gives_up_for_the_next_start():
-    seed, index = STALLED_FRICTIONLESS_CASE
-    r, = _check_light_cases_with_play((index,), max_evaluations=2 * 1775, seed=seed,
-                                      config=_pair_with_play())
-    assert r.status is SolveStatus.CONVERGED, r.status
+def test_a_nested_newton_stalled_above_the_stall_tolerance_goes_on():
+    # A frictionless light load at 200 um of play whose nested Newton's residual stops falling
+    # for a while above the stall tolerance, then converges (586 evaluations). Stopped there
+    # after ten iterations for the next strategy, it ran to the 3 000-evaluation bound.
+    model = BearingModel(BearingConfig().with_overrides(
+        {'raceway_clearance_m': 200e-6, 'friction_coefficient': 0.0}))
+    r = model.solve(light_cases(16)[15], options=SolverOptions(max_time_s=RUNAWAY_S))
+    assert r.converged, r.status
+    assert r.evaluations <= 2 * 586
 
 
 def test_frictionless_light_loads_with_play_descend_the_energy():
-    _check_light_cases_with_play(FRICTIONLESS_PLAY_CASES, max_evaluations=2 * 562,
+    _check_light_cases_with_play(FRICTIONLESS_PLAY_CASES, max_evaluations=2 * 392,
                                  config=_pair_with_play())
 
 
 def test_a_ray_step_moves_each_roller_along_its_own_step(monkeypatch):
     # The roller Newton hands ray_steps the rollers still pending after the full step, a
     # subset of those it stepped: each must be judged and moved along its own row of the
-    # step, so a batch gives every roller what it gets alone. Recorded from case 28 of the
+    # step, so a batch gives every roller what it gets alone. Recorded from case 15 of the
     # frictionless-play cases, whose solve ray-steps (and once dotted a roller's residual
     # with another roller's step).
     from tdirb_ros.core.rollers import RAY_TOLERANCE, RollerSolver

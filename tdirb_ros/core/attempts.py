@@ -75,24 +75,33 @@ class Bounds:
             else self.max_evaluations - self.spent())
 
 
-def in_steps(out, total, min_step, attempt, log, bounds, first=1.0):
+def in_steps(out, total, min_step, attempt, log, bounds, first=1.0, secant=False):
     """
     Carry the solution ``out`` from 0 to ``total`` in adaptive steps (a continuation).
 
-    Each step is ``attempt(last converged, from, to)``, the first ``first`` long; it doubles
-    (to at most 1) after a success and halves after a failure, down to ``min_step``, and again
-    while it would still reach the ``to`` that failed (a step cut short by ``total`` would be
-    the same attempt again); the solve's bounds stop it. Returns (the last converged attempt, how
-    far it got).
+    Each step is ``attempt(start, from, to)``, the first ``first`` long; it doubles (to at
+    most 1) after a success and halves after a failure, down to ``min_step``, and again while
+    it would still reach the ``to`` that failed (a step cut short by ``total`` would be the
+    same attempt again); the solve's bounds stop it. ``start`` is the last converged attempt,
+    or with ``secant`` (a family whose solution moves smoothly with its parameter), once two
+    are known, that attempt moved along the secant through them to ``to`` (ring and rollers;
+    its evaluation None). Returns (the last converged attempt, how far it got).
     """
     done, step = 0.0, first
+    before = None                   # (parameter, attempt) of the solution before ``out``
     while done < total and step >= min_step:
         if bounds.ended():
             break
         to = min(total, done + step)
-        trial = attempt(out, done, to)
+        start = out
+        if secant and before is not None:
+            ratio = (to - done) / (done - before[0])
+            start = out._replace(delta=out.delta + ratio * (out.delta - before[1].delta),
+                                 w=out.w + ratio * (out.w - before[1].w), evaluation=None)
+        trial = attempt(start, done, to)
         log.count(trial)
         if trial.status.converged:
+            before = (done, out)
             out, done, step = trial, to, min(2.0 * step, 1.0)
         else:
             step *= 0.5

@@ -35,11 +35,18 @@ import math
 from .attempts import in_steps
 from .folds import past_folds
 from .newton import fast_newton, nested_newton, PERSISTENT_FREEZE_BELOW
-from .ring import Attempt, cold_start, scales
+from .ring import cold_start, scales
 
 # A load below this (N; the largest of |F| and |M| / r_C) is first solved at this load and
 # then lowered: from cold, light loads creep (BENCHMARKS.md).
 LIGHT_START_LOAD = 10e3
+# With play the start is heavier, where the play is small beside the elastic approach: the
+# load of Z / STRIBECK_SHARE rollers (Stribeck's peak-load share of a radially loaded roller
+# bearing) each at PLAY_START_APPROACH_MM along its whole length, about the approach under the
+# heavy loads of the sweeps (0.7 MN for the paper bearing; a small bearing keeps 10 kN). From
+# 10 kN, taking up 200 um of play cost ~160 evaluations per solve.
+STRIBECK_SHARE = 5.0
+PLAY_START_APPROACH_MM = 0.01
 # Where the start load itself defeats the cold strategies, this many times it is tried.
 HEAVIER_START = 2.0
 # Lowering that load: the smallest step still tried, in decades. Small: with play the
@@ -51,6 +58,15 @@ MIN_DECADE_STEP = 1.0 / 256.0
 FRICTION_RAISE_DECADES = 3.0
 
 
+def start_load(geometry) -> float:
+    """Return the load [N] a light case is first solved at (then lowered): see STRIBECK_SHARE."""
+    if geometry.clearance <= 0.0:
+        return LIGHT_START_LOAD
+    roller = geometry.c_slice * geometry.dl * geometry.n_slices \
+        * PLAY_START_APPROACH_MM ** (10.0 / 9.0)                  # q = c dl d^(10/9), Eq. (12)
+    return max(LIGHT_START_LOAD, geometry.n_total / STRIBECK_SHARE * roller)
+
+
 def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log):
     """
     Solve a light load without raceway friction, then raise the friction to its own.
@@ -60,11 +76,10 @@ def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log):
     heavier load often ends at such a fold. Without friction (solved by a twin model) the
     ring goes where its play lets it; from there the friction comes in as the
     mobilisation load falls from FRICTION_RAISE_DECADES above the case's ``q_m``, each
-    step a warm fast solve, halved when it fails; where that branch folds back too, along
-    its curve past the fold (:func:`.folds.past_folds`), and where the first step fails
-    already, along the curve from the frictionless state, if that lies on it. Returns (the
-    converged attempt at ``q_m`` (in ``log``) or None, and the frictionless result when it
-    converged, else None).
+    step a warm fast solve from the secant prediction, halved when it fails; where that
+    branch folds back too, along its curve past the fold (:func:`.folds.past_folds`).
+    Returns (the converged attempt at ``q_m`` (in ``log``) or None, and the frictionless
+    result when it converged, else None).
     """
     twin = model.frictionless_twin()
     left = bounds.left(opts)
@@ -89,16 +104,10 @@ def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log):
 
     out = raised(plain.state, 0.0, 0.0)
     log.count(out)
-    if out.status.converged:
-        out, done = in_steps(out, FRICTION_RAISE_DECADES, MIN_DECADE_STEP, raised, log,
-                             bounds)
-    else:
-        # Its full steps overshoot already there (a ring floating on rollers at the load
-        # floor): along the curve from the frictionless state, where that lies on it. (Off
-        # it, brought onto it by a brief nested Newton, the continuation converged no case
-        # the lowering does not, at more work: docs/solver.md.)
-        out, done = Attempt(plain.state.delta, plain.state.w, plain.status, 0, 0,
-                            plain.residual, None), 0.0
+    if not out.status.converged:
+        return None, plain
+    out, done = in_steps(out, FRICTION_RAISE_DECADES, MIN_DECADE_STEP, raised, log, bounds,
+                         secant=True)
     if done < FRICTION_RAISE_DECADES:
         # Its branch folds back short of the case's own friction: along the curve past it.
         out = past_folds(model.rollers, family, free, out, done, FRICTION_RAISE_DECADES,

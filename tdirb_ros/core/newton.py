@@ -83,9 +83,6 @@ BALANCED_SHARE = 0.1
 STALL_SPAN = 5
 STALL_RATIO = 0.9
 STALL_BELOW = 1e-3
-# Above the stall tolerance the nested Newton gives up after this many iterations without such
-# progress (5 gave up on runs that went on to converge).
-STALL_EXIT_SPAN = 10
 # Ring residual (scaled) below which rollers frozen at the slicing limit stay frozen.
 PERSISTENT_FREEZE_BELOW = 1e-4
 # Ring residual (scaled) below which the nested Newton's roller solves hold the tilt of any
@@ -355,12 +352,6 @@ def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOpti
             if err < opts.stall_tolerance:
                 status = SolveStatus.CONVERGED_STALLED
                 break
-        elif len(history) > STALL_EXIT_SPAN and opts.stall_tolerance <= err < STALL_BELOW \
-                and err > STALL_RATIO * history[-STALL_EXIT_SPAN - 1]:
-            # Stalled above the stall tolerance (edge rollers held or frozen make the residual
-            # noisy): more of the same does not help, the caller's next strategy may.
-            status = SolveStatus.STALLED
-            break
     return Attempt(delta, w, status, iteration, roller_its, err, ev, min(history))
 
 

@@ -63,7 +63,6 @@ class SolveStatus(enum.StrEnum):
     CONVERGED = 'converged'
     CONVERGED_STALLED = 'converged_stalled'
     MAX_ITERATIONS = 'max_iterations'
-    STALLED = 'stalled'
     ROLLERS_NOT_CONVERGED = 'rollers_not_converged'
     TIME_LIMIT = 'time_limit'
     EVALUATION_LIMIT = 'evaluation_limit'
@@ -94,8 +93,6 @@ _STATUS_MESSAGES = {
     SolveStatus.CONVERGED_STALLED: 'converged: the ring residual stalled below the stall '
                                    'tolerance',
     SolveStatus.MAX_ITERATIONS: 'not converged: the iteration limit was reached',
-    SolveStatus.STALLED: 'not converged: the ring residual stopped falling above the stall '
-                         'tolerance',
     SolveStatus.ROLLERS_NOT_CONVERGED: 'not converged: the ring balanced, but some rollers '
                                        'did not within the iteration limit',
     SolveStatus.TIME_LIMIT: 'not converged: the time limit was reached',
