@@ -140,6 +140,15 @@ def test_a_corrector_that_crosses_the_end_of_the_raise_finishes_there():
     _check_light_cases_with_play((index,), max_evaluations=2 * 541, seed=seed)
 
 
+def test_a_continuation_that_ends_near_the_full_friction_gets_a_brief_nested_newton():
+    # A combined light load at 200 um of play whose continuation gets within 1e-2 decades of
+    # the full friction, the fast path failing from every point: a nested Newton of at most
+    # 20 iterations there converges (stalled below the stall tolerance, 1 364 evaluations;
+    # `frictionless` without it, 1 454).
+    _check_light_cases_with_play((15,), max_evaluations=2 * 1364, config=BearingConfig()
+                                 .with_overrides({'raceway_clearance_m': 200e-6}))
+
+
 @pytest.mark.parametrize('component', ['mx', 'my'])
 def test_a_light_moment_at_200_um_of_play_converges(component):
     # 1 N m about either tilt axis: the frictionless state floats on ~46 rollers, most under

@@ -27,6 +27,7 @@ the corrector). Units: N / mm / rad; t is dimensionless.
 
 from __future__ import annotations
 
+import dataclasses
 from types import SimpleNamespace
 
 import numpy as np
@@ -34,7 +35,7 @@ import numpy as np
 from .attempts import Bounds
 from .linalg import max_abs
 from .loadcase import SolverOptions
-from .newton import (FAST_GROWTH, FAST_HALVINGS, fast_newton, FAST_ROLLER_REACH,
+from .newton import (FAST_GROWTH, FAST_HALVINGS, fast_newton, FAST_ROLLER_REACH, nested_newton,
                      RING_STEP_LIMITS, settled_rollers, SMALL_ROLLER_LOAD)
 from .results import SolveStatus
 from .ring import Attempt, condense, scales
@@ -60,6 +61,10 @@ MAX_EVALUATIONS = 2000
 # holds in (a nearly singular bordered system; it can send t hundreds of decades off): the
 # arc is halved instead.
 CORRECTOR_REACH = 4.0
+# A continuation that ended within NEAR_END of its end (in t) without the fast path finishing
+# it gets a nested Newton of at most END_ITERATIONS there; from further off, or unbounded,
+# those runs only spent work (docs/solver.md).
+NEAR_END, END_ITERATIONS = 1e-2, 20
 
 
 class _Point:
@@ -78,7 +83,8 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
 
     ``family(t)`` returns (loads (5,), a context manager under which the contact evaluates
     the problem at t); ``start.evaluation`` may be None (then evaluated at ``t_start``).
-    Returns the fast path's attempt at ``t_end``, or the last point reached with FAST_FAILED
+    Returns the attempt at ``t_end`` (the fast path's; within NEAR_END of it, where that keeps
+    failing, a brief nested Newton's), or the last point reached with FAST_FAILED
     (``start`` itself where it is off the curve: its ring residual at ``t_start`` not under
     CORRECTOR_TOLERANCE); its iteration counts include the work along the curve.
     """
@@ -101,11 +107,14 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
     tangent = None
     arc = FIRST_ARC
 
-    def finished(delta, w):
-        # The fast path at the end from (delta, w): its attempt with all the work, or None.
+    def finished(delta, w, nested=False):
+        # The fast path (or a brief nested Newton) at the end from (delta, w): its attempt
+        # with all the work, or None.
         loads, context = family(t_end)
         with context:
-            out = fast_newton(rollers, loads, free, delta, w, delta, opts)
+            out = nested_newton(rollers, loads, free, delta, w, dataclasses.replace(
+                opts, max_iterations=END_ITERATIONS), bounds) if nested \
+                else fast_newton(rollers, loads, free, delta, w, delta, opts)
         spent[:] += (out.iterations, out.roller_iterations)
         if not out.status.converged:
             return None
@@ -140,6 +149,13 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
             arc *= 0.5
         else:
             point, arc = found, min(2.0 * arc, MAX_ARC)
+    if t_end - point.t <= NEAR_END:
+        # The fast path at the end failed from every point, however close (a ring floating
+        # on rollers at the load floor: its full steps overshoot): a brief nested Newton,
+        # whose steps are searched, from the last point.
+        out = finished(point.delta, point.w, nested=True)
+        if out is not None:
+            return out
     return start._replace(delta=point.delta, w=point.w, status=SolveStatus.FAST_FAILED,
                           evaluation=point.ev, iterations=int(spent[0]),
                           roller_iterations=int(spent[1]), residual=point.err)

@@ -22,7 +22,7 @@ and 2a):
 
 * :func:`friction_raised` - from the frictionless equilibrium (a twin model), the friction
   raised to the case's own, past the folds of its branch where needed;
-* :func:`lowered_load` - from the same case at LIGHT_START_LOAD, the load lowered.
+* :func:`lowered_load` - from the same case at :func:`start_load`, the load lowered.
 
 Both take the :class:`~.solver.BearingModel` whose solve they serve and use its play and
 hand-off strategies.
@@ -137,13 +137,13 @@ def lowered_load(model, loads, free, prescribed, target, opts, bounds, log, fact
     Solve a light load from ``factor`` times the load (the start), lowered.
 
     Under a light load few rollers touch, barely (with play the ring floats in it), and
-    the cold strategies creep. At LIGHT_START_LOAD (or, failing that, HEAVIER_START times
-    it) the case is robust; from its solution the load goes down in steps of up to a
-    decade (halved when one fails), each a warm fast solve with the friction mobilisation
-    of its own load. Without play a step the fast path cannot take gets, before it is
-    halved, a rough nested run from the same start and the fast path from where that ends
-    (a full nested run there took seconds of roller work); a start already within the
-    rough tolerance gets a brief nested Newton instead. (With play those runs creep:
+    the cold strategies creep. At ``factor`` times its load (:func:`start_load`; failing
+    that, HEAVIER_START times it) the case is robust; from its solution the load goes down
+    in steps of up to a decade (halved when one fails), each a warm fast solve with the
+    friction mobilisation of its own load. Without play a step the fast path cannot take
+    gets, before it is halved, a rough nested run from the same start and the fast path from
+    where that ends (a full nested run there took seconds of roller work); a start already
+    within the rough tolerance gets a brief nested Newton instead. (With play those runs creep:
     measured 7 -> 27 failures in 40 light cases at 10 um.) ``brief``: the options of those
     brief nested runs; ``handoff``: the ring residual at which the start and the rough runs
     hand over to the fast path. Returns (the attempt at the load itself or None, the attempt

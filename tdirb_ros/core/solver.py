@@ -21,8 +21,9 @@ A solve tries strategies in order until one converges (docs/solver.md):
    solution; then the same in CONTINUATION_PARTS equal steps from the previous case;
 2. a light load (below LIGHT_START_LOAD; :mod:`.light`): with play and friction, first solved
    without raceway friction and the friction raised; else, or where that ends short, solved at
-   LIGHT_START_LOAD and lowered; with play, where both fail, the frictionless equilibrium
-   said so (with friction) or the nested Newton with exact rollers (without); a bearing
+   a heavier load (:func:`.light.start_load`) and lowered; with play, where both fail, the
+   frictionless equilibrium said so (with friction) or the nested Newton with exact rollers
+   (without); a bearing
    with play: briefly from the cold start that takes up the play, else solved without play
    and the play opened;
 3. from cold (a cold start, or after the above failed): the nested Newton to a ring residual
