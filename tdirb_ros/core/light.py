@@ -40,11 +40,11 @@ from .ring import cold_start, scales
 # A load below this (N; the largest of |F| and |M| / r_C) is first solved at this load and
 # then lowered: from cold, light loads creep (BENCHMARKS.md).
 LIGHT_START_LOAD = 10e3
-# With play the start is heavier, where the play is small beside the elastic approach: the
-# load of Z / STRIBECK_SHARE rollers (Stribeck's peak-load share of a radially loaded roller
-# bearing) each at PLAY_START_APPROACH_MM along its whole length, about the approach under the
-# heavy loads of the sweeps (0.7 MN for the paper bearing; a small bearing keeps 10 kN). From
-# 10 kN, taking up 200 um of play cost ~160 evaluations per solve.
+# With play the start is heavier, where the play is small beside the elastic approach (taking
+# up the play from 10 kN was most of a light load's work): the load of Z / STRIBECK_SHARE
+# rollers (Stribeck's peak-load share of a radially loaded roller bearing) each at
+# PLAY_START_APPROACH_MM along its whole length, about the approach under the heavy loads of
+# the sweeps (0.7 MN for the paper bearing; a small bearing keeps 10 kN).
 STRIBECK_SHARE = 5.0
 PLAY_START_APPROACH_MM = 0.01
 # Where the start load itself defeats the cold strategies, this many times it is tried.

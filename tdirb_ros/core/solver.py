@@ -23,9 +23,8 @@ A solve tries strategies in order until one converges (docs/solver.md):
    without raceway friction and the friction raised; else, or where that ends short, solved at
    a heavier load (:func:`.light.start_load`) and lowered; with play, where both fail, the
    frictionless equilibrium said so (with friction) or the nested Newton with exact rollers
-   (without); a bearing
-   with play: briefly from the cold start that takes up the play, else solved without play
-   and the play opened;
+   (without); a bearing with play: briefly from the cold start that takes up the play, else
+   solved without play and the play opened;
 3. from cold (a cold start, or after the above failed): the nested Newton to a ring residual
    of COLD_HANDOFF only, then the fast Newton from there; free tilts that defeat it are held
    first, then released;
