@@ -106,10 +106,10 @@ def test_light_loads_with_play_converge_from_a_heavier_load(loads, play):
     assert outer_ring_imbalance(model, r) <= 1e-5 + FLOATING_ROLLERS_N / f_ref
 
 
-# Seeded combined light loads (light_cases(50)) at 100 um of play whose lowering from 10 kN
-# ends at a fold of its friction-held branch: all three ended at the 2 s bound before the
-# friction was raised from a frictionless solve (now raised first: 188, 212 and 380
-# evaluations).
+# Seeded combined light loads (light_cases(50)) at 100 um of play whose lowering ends at a
+# fold of its friction-held branch: all three ended at the 2 s bound before the friction was
+# raised from a frictionless solve (now raised first: 108, 250 and 94 evaluations; without
+# the raise max_iterations, max_iterations and 2 620).
 FOLDED_LIGHT_CASES = (18, 27, 24)
 
 
@@ -119,8 +119,8 @@ def test_light_loads_with_play_past_a_fold_solved_by_raising_the_friction():
 
 
 # Two of those whose friction raise itself folds back short of the full friction: they
-# converge only along the curve past the fold (folds.past_folds; 755 and 444 evaluations;
-# 48 ended at the 2 s bound without it).
+# converge only along the curve past the fold (folds.past_folds; 546 and 436 evaluations;
+# `frictionless` without it, 789 and 1 002).
 PAST_A_FOLD_CASES = (48, 5)
 
 
@@ -232,7 +232,7 @@ def test_a_ray_step_moves_each_roller_along_its_own_step(monkeypatch):
 
 # Case 37's continuation corrector was once thrown hundreds of decades of friction off (an
 # overflow warning in the family's 10^t): its moves are now kept within reach of the arc. It
-# has ended past the folds (2 317, 1 059, 1 182 and now 1 121 evaluations), frictionless
+# has ended past the folds (2 317, 1 059, 1 182, 1 121 and now 774 evaluations), frictionless
 # (3 011, another numpy build) and by the lowering alone (78): near folds the path follows
 # the last digits, so the cases that go past a fold are run under the same watch.
 THROWN_CORRECTOR_CASES = (37,) + PAST_A_FOLD_CASES
@@ -316,7 +316,7 @@ def test_a_continuation_past_folds_keeps_its_corrector_in_reach():
 # Light loads with play whose continuations past the folds once stopped at their evaluation
 # bound (folds.MAX_EVALUATIONS) and ended with the frictionless equilibrium, said so (3 192
 # and 3 141 evaluations); with the rollers' response in the bordered system they reach the
-# friction (now 1 134 and 1 072). Near folds the path follows the last digits (of the CPU's
+# friction (now 1 110 and 1 003). Near folds the path follows the last digits (of the CPU's
 # vector arithmetic too), so either end is allowed; the bound and the frictionless state are
 # not left to chance.
 FRICTIONLESS_FALLBACK_CASES = (35, 38)
