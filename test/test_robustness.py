@@ -232,7 +232,7 @@ def test_a_ray_step_moves_each_roller_along_its_own_step(monkeypatch):
 
 # Case 37's continuation corrector was once thrown hundreds of decades of friction off (an
 # overflow warning in the family's 10^t): its moves are now kept within reach of the arc. It
-# has ended past the folds (2 317, 1 059, 1 182, 1 121 and now 774 evaluations), frictionless
+# has ended past the folds (2 317, 1 059, 1 182, 1 121 and now 775 evaluations), frictionless
 # (3 011, another numpy build) and by the lowering alone (78): near folds the path follows
 # the last digits, so the cases that go past a fold are run under the same watch.
 THROWN_CORRECTOR_CASES = (37,) + PAST_A_FOLD_CASES
