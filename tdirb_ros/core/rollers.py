@@ -299,23 +299,22 @@ class RollerSolver:
         """
         p_idx = np.nonzero(pending)[0]
         at = idx[p_idx]
+        rows, tilt = step[p_idx], ~locked[at]           # each pending roller's own step row
 
-        def slope(r, k):                # along the step rows of pending rollers k
-            d, tilt = step[p_idx[k]], ~locked[at[k]]
+        def slope(r, d, tilt):
             return r[:, 0] * d[:, 0] + r[:, 1] * d[:, 1] + tilt * r[:, 2] * d[:, 2]
 
-        every = np.arange(at.size)
         k = np.nonzero((load[at] < RAY_BELOW_N)
-                       & (slope(ev.r[at], every) * slope(r_full, every) < 0.0))[0]
+                       & (slope(ev.r[at], rows, tilt) * slope(r_full, rows, tilt) < 0.0))[0]
         if k.size == 0:
             return
-        sel, rows = at[k], step[p_idx[k]]
-        sub_rs, s0 = rs.subset(sel), slope(ev.r[sel], k)
+        sel, rows, tilt = at[k], rows[k], tilt[k]
+        sub_rs, s0 = rs.subset(sel), slope(ev.r[sel], rows, tilt)
         lo, hi = np.zeros(k.size), np.ones(k.size)
         for _ in range(RAY_BISECTIONS):
             mid = 0.5 * (lo + hi)
             w_mid = w[sel] + mid[:, None] * rows
-            s_mid = slope(self.contact.evaluate(sub_rs, u[sel] - w_mid, w_mid).r, k)
+            s_mid = slope(self.contact.evaluate(sub_rs, u[sel] - w_mid, w_mid).r, rows, tilt)
             before = np.sign(s_mid) == np.sign(s0)
             lo, hi = np.where(before, mid, lo), np.where(before, hi, mid)
             if (hi - lo <= RAY_TOLERANCE * hi).all():
