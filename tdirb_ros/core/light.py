@@ -35,7 +35,7 @@ import math
 from .attempts import in_steps
 from .folds import past_folds
 from .newton import fast_newton, nested_newton, PERSISTENT_FREEZE_BELOW
-from .ring import cold_start, scales
+from .ring import cold_start, load_measure, scales
 
 # A load below this (N; the largest of |F| and |M| / r_C) is first solved at this load and
 # then lowered: from cold, light loads creep (BENCHMARKS.md).
@@ -131,14 +131,13 @@ def raise_family(model, loads, q_m):
     return family
 
 
-def lowered_load(model, loads, free, prescribed, target, opts, bounds, log, factor, brief,
-                 handoff):
+def lowered_load(model, loads, free, prescribed, target, opts, bounds, log, brief, handoff):
     """
-    Solve a light load from ``factor`` times the load (the start), lowered.
+    Solve a light load from a heavier one in the same direction (the start), lowered.
 
     Under a light load few rollers touch, barely (with play the ring floats in it), and
-    the cold strategies creep. At ``factor`` times its load (:func:`start_load`; failing
-    that, HEAVIER_START times it) the case is robust; from its solution the load goes down
+    the cold strategies creep. At :func:`start_load` (failing that, HEAVIER_START times it)
+    the case is robust; from its solution the load goes down
     in steps of up to a decade (halved when one fails), each a warm fast solve with the
     friction mobilisation of its own load. Without play a step the fast path cannot take
     gets, before it is halved, a rough nested run from the same start and the fast path from
@@ -153,6 +152,7 @@ def lowered_load(model, loads, free, prescribed, target, opts, bounds, log, fact
         f_ref = scales(model.rollers, loads * scale, free).f_ref
         return model.contact.mobilised_friction(model.contact.light_load_mobilisation(f_ref))
 
+    factor = start_load(model.geometry) / load_measure(loads, model.geometry.r_c)
     for start in (factor, HEAVIER_START * factor):
         with own_friction(start):
             if model.geometry.clearance > 0.0:

@@ -45,7 +45,7 @@ from .bearing_types import case_problem, implied_case
 from .config import BearingConfig
 from .contact import ContactModel
 from .geometry import build_geometry
-from .light import friction_raised, LIGHT_START_LOAD, lowered_load, start_load
+from .light import friction_raised, LIGHT_START_LOAD, lowered_load
 from .linalg import solve_batched
 from .loadcase import InputError, LoadCase, SolverOptions
 from .newton import (continuation, fast_newton, FAST_ROLLER_REACH, nested_newton,
@@ -192,10 +192,8 @@ class BearingModel:
                 out = raised
         if light and not settled():
             # 2a. A light load: solved at a heavier one first, then lowered.
-            lowered, lowest = lowered_load(
-                self, loads, free, prescribed, delta, opts, bounds, log,
-                start_load(self.geometry) / measure,
-                _brief(opts), COLD_HANDOFF)
+            lowered, lowest = lowered_load(self, loads, free, prescribed, delta, opts, bounds,
+                                           log, _brief(opts), COLD_HANDOFF)
             if lowered is not None:
                 out = log.add(lowered)
         if light and self.geometry.clearance > 0.0 and not settled():
