@@ -112,9 +112,11 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
         # with all the work, or None.
         loads, context = family(t_end)
         with context:
-            out = nested_newton(rollers, loads, free, delta, w, dataclasses.replace(
-                opts, max_iterations=END_ITERATIONS), bounds) if nested \
-                else fast_newton(rollers, loads, free, delta, w, delta, opts)
+            if nested:
+                brief = dataclasses.replace(opts, max_iterations=END_ITERATIONS)
+                out = nested_newton(rollers, loads, free, delta, w, brief, bounds)
+            else:
+                out = fast_newton(rollers, loads, free, delta, w, delta, opts)
         spent[:] += (out.iterations, out.roller_iterations)
         if not out.status.converged:
             return None
