@@ -214,7 +214,8 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument('--loop', action='store_true', help='play again and again')
     play.add_argument('--topics', nargs='+', default=['/shaft/wrench', '/shaft/misalignment'])
     play.add_argument('--wait-for-subscribers', type=_finite_float, default=2.0, metavar='S',
-                      help='wait up to S seconds for a subscriber on every topic')
+                      help='wait up to S seconds for a subscriber on every topic (then '
+                           'briefly more, for the subscribers to see the publishers too)')
 
     plot = sub.add_parser(
         'plot', help='PNG plots of a load case or of a replayed bag',
