@@ -281,9 +281,9 @@ def test_the_continuation_knows_how_the_rollers_answer_the_friction_raise(paper_
 
 
 def test_a_continuation_from_off_its_curve_ends_at_once(paper_model):
-    # Its corrector needs a start on the curve: from one off it (the frictionless state can
-    # be, once the friction is in: 2e-3 measured; here the cold start of a light load) every
-    # arc failed, down to the smallest, for nothing (from this one: 9 corrector and 44
+    # Its corrector needs a start on the curve: from one off it (here the cold start of a
+    # light load; the frictionless state, 2e-3 off once the friction is in, was once passed)
+    # every arc failed, down to the smallest, for nothing (from this one: 9 corrector and 44
     # roller iterations).
     model = paper_model
     case = LoadCase.from_components(fx=3e3, fz=1e3)
