@@ -184,6 +184,15 @@ def test_a_nested_newton_stalled_above_the_stall_tolerance_goes_on():
     assert r.evaluations <= 2 * 586
 
 
+def test_a_nested_newton_out_of_iterations_below_the_stall_tolerance_has_stalled():
+    # A 1.7 N light load whose lowering's brief nested runs end their ten iterations at 1.6e-7:
+    # converged_stalled there, 186 evaluations; going on halving the step, 478.
+    model = BearingModel()
+    r = model.solve(light_cases(200)[135], options=SolverOptions(max_time_s=RUNAWAY_S))
+    assert r.converged, r.status
+    assert r.evaluations <= 2 * 186
+
+
 def test_frictionless_light_loads_with_play_descend_the_energy():
     _check_light_cases_with_play(FRICTIONLESS_PLAY_CASES, max_evaluations=2 * 392,
                                  config=_pair_with_play())

@@ -310,6 +310,12 @@ def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOpti
         if iteration >= opts.max_iterations or (
                 rough and iteration >= ROUGH_PATIENCE and err > ROUGH_PROGRESS * history[0]):
             status = SolveStatus.MAX_ITERATIONS     # (a rough start that creeps: give up)
+            if not rough and err < opts.stall_tolerance:
+                # Out of iterations below the stall tolerance: it stalled there, and the next
+                # strategy would start over from far away.
+                w, ev, r_g, err, tight, held = ring_state(delta, w, 0.0)
+                if err < opts.stall_tolerance:
+                    status = SolveStatus.CONVERGED_STALLED
             break
         ended = bounds.ended()
         if ended:
