@@ -193,6 +193,21 @@ def test_a_nested_newton_out_of_iterations_below_the_stall_tolerance_has_stalled
     assert r.evaluations <= 2 * 186
 
 
+STUCK_ROLLER_CASES = ((7, 113), (76, 43))
+
+
+@pytest.mark.parametrize('index, evaluations', STUCK_ROLLER_CASES)
+def test_a_fast_path_stalled_on_a_crawling_roller_searches_its_tilt(index, evaluations):
+    # Light loads of about 9 kN (seed + 2) whose fast path stalls at 5e-6 on one roller of
+    # ~110 N, its couple in reach by the span test: held and its tilt searched, it converges;
+    # left to crawl, 3 000 evaluations (the bound) and 1 389, not converged.
+    model = BearingModel()
+    r = model.solve(light_cases(200, SEED + 2)[index],
+                    options=SolverOptions(max_time_s=RUNAWAY_S))
+    assert r.converged, r.status
+    assert r.evaluations <= 2 * evaluations
+
+
 def test_frictionless_light_loads_with_play_descend_the_energy():
     _check_light_cases_with_play(FRICTIONLESS_PLAY_CASES, max_evaluations=2 * 392,
                                  config=_pair_with_play())

@@ -126,6 +126,20 @@ def fast_newton(rollers: RollerSolver, loads, free, delta, w, target, opts: Solv
     err = max_abs(r_g * sc.inverse)
     fixed = np.where(free, 0.0, target - delta)            # prescription still to reach
     moving = bool(fixed.any())
+
+    def balanced(delta, w, ev, locked):
+        # The held tilts found by a bracketing search (the ring held): (w, ev, r_g, err).
+        idx = np.flatnonzero(locked)
+        w_b, ev_b = rollers.balance_held_tilts(idx, cm.u(delta)[idx], w[idx],
+                                               sc.roller_tolerance,
+                                               BALANCED_SHARE * budget * g.r_c / idx.size)
+        w = w.copy()
+        w[idx] = w_b
+        ev = ev.subset(np.arange(w.shape[0]))              # a copy: ``ev`` may be a cache's
+        ev.take(idx, ev_b)
+        r_g = loads + cm.ring_force(ev)
+        return w, ev, r_g, max_abs(r_g * sc.inverse)
+
     for it in range(max_iterations + 1):
         load = ev.q_i + ev.q_o + ev.q_f
         roller_err = rollers.error(ev, locked)
@@ -152,27 +166,29 @@ def fast_newton(rollers: RollerSolver, loads, free, delta, w, target, opts: Solv
                 if balances == MAX_BALANCES:
                     return Attempt(delta, w, SolveStatus.UNRESOLVED_ROLLERS, it, it, err, ev)
                 balances += 1
-                idx = np.flatnonzero(locked)
-                w_b, ev_b = rollers.balance_held_tilts(
-                    idx, cm.u(delta)[idx], w[idx], sc.roller_tolerance,
-                    BALANCED_SHARE * budget * g.r_c / idx.size)
-                w = w.copy()
-                w[idx] = w_b
-                ev = ev.subset(np.arange(w.shape[0]))      # a copy: ``ev`` may be a cache's
-                ev.take(idx, ev_b)
-                r_g = loads + cm.ring_force(ev)
-                err = max_abs(r_g * sc.inverse)
+                w, ev, r_g, err = balanced(delta, w, ev, locked)
                 continue
         heavy_left = float(roller_err[unconverged & ~small].sum())
         history.append((err, heavy_left))
         # Give up when neither the ring residual nor the heavy rollers' residual falls any more
         # (the nested Newton takes over), or accept a stall below the stall tolerance as the
         # nested Newton does. (A ring residual at its rounding floor still lets rollers settle.)
-        stalled = it >= FAST_SPAN and err > FAST_RATIO * history[-FAST_SPAN][0] \
+        stalled = len(history) > FAST_SPAN and err > FAST_RATIO * history[-FAST_SPAN][0] \
             and heavy_left >= FAST_RATIO * history[-FAST_SPAN][1]
         if stalled and err < opts.stall_tolerance and not moving \
                 and roller_err[unconverged].sum() + rollers.held_moment(ev, locked) <= budget:
             return Attempt(delta, w, SolveStatus.CONVERGED_STALLED, it, it, err, ev)
+        stuck = unconverged & ~locked & (roller_err > budget)
+        if stalled and err < opts.stall_tolerance and not moving and stuck.any() \
+                and balances < MAX_BALANCES:
+            # Stalled on rollers that alone exceed the budget although their couple is in
+            # reach by the span test: Newton steps on them crawl. Held, their balanced tilt is
+            # found by the bracketing search, and the rest goes on (a new stall window).
+            balances += 1
+            locked |= stuck
+            w, ev, r_g, err = balanced(delta, w, ev, locked)
+            history.clear()
+            continue
         if it == max_iterations or stalled:
             break
         step, d_w, du, limited = joint_step(rollers, ev, r_g, free, sc.ring, FAST_LIMITS,
