@@ -193,16 +193,16 @@ def test_a_nested_newton_out_of_iterations_below_the_stall_tolerance_has_stalled
     assert r.evaluations <= 2 * 186
 
 
-STUCK_ROLLER_CASES = ((7, 113), (76, 43))
+STUCK_ROLLER_CASES = ((2, 7, 53), (2, 76, 43), (5, 107, 87))
 
 
-@pytest.mark.parametrize('index, evaluations', STUCK_ROLLER_CASES)
-def test_a_fast_path_stalled_on_a_crawling_roller_searches_its_tilt(index, evaluations):
-    # Light loads of about 9 kN (seed + 2) whose fast path stalls at 5e-6 on one roller of
-    # ~110 N, its couple in reach by the span test: held and its tilt searched, it converges;
-    # left to crawl, 3 000 evaluations (the bound) and 1 389, not converged.
+@pytest.mark.parametrize('seed, index, evaluations', STUCK_ROLLER_CASES)
+def test_a_fast_path_stalled_on_a_crawling_roller_searches_its_tilt(seed, index, evaluations):
+    # Light loads of 8-9 kN whose fast path stalls at 5e-6 to 8e-5 on one roller of ~110 N,
+    # its couple in reach by the span test: held and its tilt searched, they converge; left
+    # to crawl, 3 000 evaluations (the bound), 1 389 and 3 000, not converged.
     model = BearingModel()
-    r = model.solve(light_cases(200, SEED + 2)[index],
+    r = model.solve(light_cases(200, SEED + seed)[index],
                     options=SolverOptions(max_time_s=RUNAWAY_S))
     assert r.converged, r.status
     assert r.evaluations <= 2 * evaluations

@@ -71,7 +71,7 @@ SMALL_ROLLER_LOAD = 1e-4
 SMALL_ROLLER_RESIDUAL = 5e-6
 # A stuck light roller gets its tilt held from fast iteration LOCK_AFTER on and once the
 # scaled ring residual is below LOCK_BELOW: earlier, the residual jump of the new load case
-# itself looks like being stuck.
+# itself looks like being stuck. Below it a stall on rollers beyond the budget holds them too.
 LOCK_AFTER = 3
 LOCK_BELOW = 1e-3
 # Held tilts beyond the budget are balanced by a search at most MAX_BALANCES times per fast
@@ -179,7 +179,7 @@ def fast_newton(rollers: RollerSolver, loads, free, delta, w, target, opts: Solv
                 and roller_err[unconverged].sum() + rollers.held_moment(ev, locked) <= budget:
             return Attempt(delta, w, SolveStatus.CONVERGED_STALLED, it, it, err, ev)
         stuck = unconverged & ~locked & (roller_err > budget)
-        if stalled and err < opts.stall_tolerance and not moving and stuck.any() \
+        if stalled and err < LOCK_BELOW and not moving and stuck.any() \
                 and balances < MAX_BALANCES:
             # Stalled on rollers that alone exceed the budget although their couple is in
             # reach by the span test: Newton steps on them crawl. Held, their balanced tilt is
