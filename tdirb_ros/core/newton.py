@@ -175,20 +175,20 @@ def fast_newton(rollers: RollerSolver, loads, free, delta, w, target, opts: Solv
         # nested Newton does. (A ring residual at its rounding floor still lets rollers settle.)
         stalled = len(history) > FAST_SPAN and err > FAST_RATIO * history[-FAST_SPAN][0] \
             and heavy_left >= FAST_RATIO * history[-FAST_SPAN][1]
-        if stalled and err < opts.stall_tolerance and not moving \
-                and roller_err[unconverged].sum() + rollers.held_moment(ev, locked) <= budget:
-            return Attempt(delta, w, SolveStatus.CONVERGED_STALLED, it, it, err, ev)
-        stuck = unconverged & ~locked & (roller_err > budget)
-        if stalled and err < LOCK_BELOW and not moving and stuck.any() \
-                and balances < MAX_BALANCES:
+        if stalled and not moving:
+            if err < opts.stall_tolerance and roller_err[unconverged].sum() \
+                    + rollers.held_moment(ev, locked) <= budget:
+                return Attempt(delta, w, SolveStatus.CONVERGED_STALLED, it, it, err, ev)
             # Stalled on rollers that alone exceed the budget although their couple is in
             # reach by the span test: Newton steps on them crawl. Held, their balanced tilt is
             # found by the bracketing search, and the rest goes on (a new stall window).
-            balances += 1
-            locked |= stuck
-            w, ev, r_g, err = balanced(delta, w, ev, locked)
-            history.clear()
-            continue
+            stuck = unconverged & ~locked & (roller_err > budget)
+            if err < LOCK_BELOW and balances < MAX_BALANCES and stuck.any():
+                balances += 1
+                locked |= stuck
+                w, ev, r_g, err = balanced(delta, w, ev, locked)
+                history.clear()
+                continue
         if it == max_iterations or stalled:
             break
         step, d_w, du, limited = joint_step(rollers, ev, r_g, free, sc.ring, FAST_LIMITS,
