@@ -177,20 +177,14 @@ def test_a_nested_newton_stalled_above_the_stall_tolerance_goes_on():
     # A frictionless light load at 200 um of play whose nested Newton's residual stops falling
     # for a while above the stall tolerance, then converges (586 evaluations). Stopped there
     # after ten iterations for the next strategy, it ran to the 3 000-evaluation bound.
-    model = BearingModel(BearingConfig().with_overrides(
+    _solve_light_cases((15,), 2 * 586, BearingConfig().with_overrides(
         {'raceway_clearance_m': 200e-6, 'friction_coefficient': 0.0}))
-    r = model.solve(light_cases(16)[15], options=SolverOptions(max_time_s=RUNAWAY_S))
-    assert r.converged, r.status
-    assert r.evaluations <= 2 * 586
 
 
 def test_a_nested_newton_out_of_iterations_below_the_stall_tolerance_has_stalled():
     # A 1.7 N light load whose lowering's brief nested runs end their ten iterations at 1.6e-7:
     # converged_stalled there, 186 evaluations; going on halving the step, 478.
-    model = BearingModel()
-    r = model.solve(light_cases(200)[135], options=SolverOptions(max_time_s=RUNAWAY_S))
-    assert r.converged, r.status
-    assert r.evaluations <= 2 * 186
+    _solve_light_cases((135,), 2 * 186, BearingConfig())
 
 
 STUCK_ROLLER_CASES = ((2, 7, 53), (2, 76, 43), (5, 107, 87))
@@ -201,11 +195,7 @@ def test_a_fast_path_stalled_on_a_crawling_roller_searches_its_tilt(seed, index,
     # Light loads of 8-9 kN whose fast path stalls at 5e-6 to 8e-5 on one roller of ~110 N,
     # its couple in reach by the span test: held and its tilt searched, they converge; left
     # to crawl, 3 000 evaluations (the bound), 1 389 and 3 000, not converged.
-    model = BearingModel()
-    r = model.solve(light_cases(200, SEED + seed)[index],
-                    options=SolverOptions(max_time_s=RUNAWAY_S))
-    assert r.converged, r.status
-    assert r.evaluations <= 2 * evaluations
+    _solve_light_cases((index,), 2 * evaluations, BearingConfig(), SEED + seed)
 
 
 def test_frictionless_light_loads_with_play_descend_the_energy():
@@ -395,17 +385,24 @@ def _check_frictionless_state(plain, case, r, options):
     assert outer_ring_imbalance(plain, r) <= 1e-5 + FLOATING_ROLLERS_N / f_ref
 
 
-def _check_light_cases_with_play(indices, max_evaluations, config=None, seed=SEED):
-    model = BearingModel(config or BearingConfig().with_overrides(
-        {'raceway_clearance_m': 100e-6}))
+def _solve_light_cases(indices, max_evaluations, config, seed=SEED):
+    # light_cases(seed)[indices] solved cold: each converges within max_evaluations.
+    model = BearingModel(config)
     cases, results = light_cases(max(indices) + 1, seed), []
     for i in indices:
         r = model.solve(cases[i], options=SolverOptions(max_time_s=RUNAWAY_S))
         assert r.converged, (i, r.status)
         assert r.evaluations <= max_evaluations, (i, r.evaluations)
+        results.append(r)
+    return model, cases, results
+
+
+def _check_light_cases_with_play(indices, max_evaluations, config=None, seed=SEED):
+    config = config or BearingConfig().with_overrides({'raceway_clearance_m': 100e-6})
+    model, cases, results = _solve_light_cases(indices, max_evaluations, config, seed)
+    for i, r in zip(indices, results):
         f_ref = max(np.linalg.norm(cases[i].loads[:3]), 1e3)
         assert outer_ring_imbalance(model, r) <= 1e-5 + FLOATING_ROLLERS_N / f_ref, i
-        results.append(r)
     return results
 
 
