@@ -443,11 +443,33 @@ def test_the_reported_examples_converge(overrides, loads, tilts):
     assert r.status is SolveStatus.CONVERGED and r.evaluations <= 60
 
 
+def test_a_tilted_cold_start_has_its_rollers_tilted_and_seated(paper_model):
+    loads = np.array([800e3, 0.0, 300e3, 0.0, 0.0]) * LOAD_TO_INTERNAL
+    free = np.array([True] * 3 + [False] * 2)
+    delta, w = ring.cold_start(paper_model.rollers, loads, free, np.array([0, 0, 0, 2e-3, -1e-3]))
+    cm, rollers = paper_model.contact, paper_model.rollers
+    u = cm.u(delta)
+    ev = cm.evaluate(cm.rollers, u - w, w)
+    loaded = (ev.q_i > 0.0) & (ev.q_o > 0.0)
+    assert loaded.sum() >= 10
+    assert w[~loaded] == pytest.approx(rollers.rest_pose(u)[~loaded])
+    # Seated: the rib carries what it carries on a balanced roller of that outer load (to 1 %:
+    # the seat is solved for the outer load before it, and moving the roller along its axis
+    # changes that load by 0.4 % here).
+    assert ev.q_f[loaded] == pytest.approx(rollers.flange_ratio[loaded] * ev.q_o[loaded], rel=1e-2)
+    # What it is for: the prescribed-tilt sweep's first 20 cases take a median of 12.4
+    # evaluations (20.6 with the rollers at w = 0).
+    counts = [paper_model.solve(c).evaluations for c in random_cases(20, True)]
+    assert np.median(counts) <= 15
+
+
 HELD_TILTS = [  # a light roller whose moment balances only between two slices
     ({}, (337681.1113863534, 149197.34414497757, -69663.07357422647, -77402.26017098861,
           340047.05394677405), None),
-    ({}, (307332.1, 176320.2, 107734.4, 0.0, 0.0), (1.5425e-4, -3.0076e-3)),
-    ({'crown_profile': 'flat'}, (777082.8, 222885.0, 149489.2, 0.0, 0.0), (1.9117e-3, -1.6408e-3)),
+    ({}, (653008.4455793217, 77196.41703728511, -135209.99621910264, 0.0, 0.0),
+     (6.78927464848931e-05, 0.002998064079076067)),
+    ({'crown_profile': 'flat'}, (426635.4893978342, -63103.435933540255, -362055.94177316077,
+                                 0.0, 0.0), (0.0007597493151055915, -0.000436869457290816)),
     ({'slices': 10}, (438021.1, 51716.6, 53355.4, 0.0, 0.0), (2.5096e-3, 6.170e-4)),
 ]
 

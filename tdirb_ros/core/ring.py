@@ -96,6 +96,10 @@ def cold_start(rollers: RollerSolver, loads, free, prescribed, take_up_play=True
     A bearing with play (raceway clearance > 0) would have no roller in contact there and so
     no stiffness to step with: its ring moves further along the force until the rollers, in
     their rest pose, touch as deeply as they would without the play (:func:`close_play`).
+    A ring tilted at the start (prescribed tilts) would dig one end of every roller at w = 0
+    into its raceway: the rollers start in their rest pose, tilted with the ring, and the
+    loaded ones seated on their rib with the rib load of a balanced roller (in the rest pose
+    the rib only touches).
     """
     delta = np.zeros(5)
     w = np.zeros((rollers.geometry.n_total, 3))
@@ -106,6 +110,13 @@ def cold_start(rollers: RollerSolver, loads, free, prescribed, take_up_play=True
     delta[~free] = prescribed[~free]
     if take_up_play and rollers.geometry.clearance > 0.0 and norm > 0.0:
         delta, w = close_play(rollers, delta, force / norm)
+    if delta[3:].any():
+        cm = rollers.contact
+        u = cm.u(delta)
+        w = rollers.rest_pose(u)
+        ev = cm.evaluate(cm.rollers, u - w, w)
+        loaded = np.flatnonzero((ev.q_i > 0.0) & (ev.q_o > 0.0) & (rollers.geometry.c_f > 0.0))
+        w[loaded] = rollers.rib_seat(loaded, u[loaded], w[loaded], ev.q_o[loaded])
     return delta, w
 
 
