@@ -266,6 +266,17 @@ def test_a_crawling_edge_roller_does_not_stall_the_nested_newton(crown, index):
     _check_sweep({'crown_profile': crown}, [random_cases(index + 1, False)[index]])
 
 
+def test_a_frozen_roller_does_not_turn_the_nested_newtons_step_uphill():
+    # Flat crown, 1.36 MN radial, tilts prescribed: at a ring residual of 5.7e-4 one roller of
+    # 331 N frozen at the slicing limit made every step rise in the residual from its first
+    # halving; eight iterations took the smallest step, 334 evaluations in all. The step that
+    # leaves its residual be converges in two (68 in all).
+    model = BearingModel(BearingConfig().with_overrides({'crown_profile': 'flat'}))
+    r = model.solve(random_cases(86, True)[85])
+    assert r.status is SolveStatus.CONVERGED and r.evaluations <= 100
+    assert outer_ring_imbalance(model, r) <= 1e-5
+
+
 def test_the_continuation_knows_how_the_rollers_answer_the_friction_raise(paper_model):
     # The bordered system's parameter column is the total rate of the ring residual with
     # every roller rebalanced. It once held only the ring's direct share (0.6 off): the

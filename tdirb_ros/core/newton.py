@@ -48,6 +48,11 @@ RING_HALVINGS = 10
 # A rough run (a start for the fast path) halves fewer times: its trials balance rollers
 # loosely, so a good step often fails the test and more halvings only add roller work.
 ROUGH_HALVINGS = 4
+# Below STALL_BELOW, a ring line search with rollers frozen at the slicing limit that has
+# halved this often tries the step that leaves their residual be (the rest as many halvings):
+# corrected on their nearly singular tangent, a frozen roller of a few newtons can turn the
+# whole ring step uphill at every length.
+FROZEN_RETRY_AFTER = 3
 # Smallest roller reach when the nested Newton's predictor is clipped to the ring motion [mm].
 NESTED_ROLLER_REACH = 1e-6
 # The fast path may step 8x as far as the nested Newton at trust 1: a warm start is near.
@@ -338,16 +343,28 @@ def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOpti
             status = ended                          # (TIME_LIMIT or EVALUATION_LIMIT)
             break
         iteration += 1
-        step, dw, du, limited = joint_step(rollers, ev, r_g, free, sc.ring,
-                                           RING_STEP_LIMITS * trust, locked=held[1])
-        dw = clip_to_ring(du, dw, NESTED_ROLLER_REACH, half_length=0.5 * g.l_we)
+
+        def ring_step(accepted_rollers=None):
+            step_, dw_, du_, limited_ = joint_step(rollers, ev, r_g, free, sc.ring,
+                                                   RING_STEP_LIMITS * trust, locked=held[1],
+                                                   accepted=accepted_rollers)
+            return step_, clip_to_ring(du_, dw_, NESTED_ROLLER_REACH, half_length=0.5 * g.l_we), \
+                limited_
+
+        step, dw, limited = ring_step()
         alpha = 1.0
         accepted = False
         here = merit(delta, w, ev, r_g)
         # Armijo: the decrease a full step promises, the energy's rate along it (-R_g . step)
         # or the residual norm itself.
         promised = max(float(r_g[free] @ step[free]), 0.0) if conservative else here
-        for _ in range(ROUGH_HALVINGS if rough else RING_HALVINGS):
+        halvings = ROUGH_HALVINGS if rough else RING_HALVINGS
+        retry = err < STALL_BELOW and bool(held[0].any())
+        for trial_number in range(halvings + FROZEN_RETRY_AFTER if retry else halvings):
+            if retry and trial_number == FROZEN_RETRY_AFTER:
+                step, dw, limited = ring_step(held[0])
+                alpha = 1.0
+                promised = max(float(r_g[free] @ step[free]), 0.0) if conservative else here
             trial = ring_state(delta + alpha * step, w + alpha * dw, err)
             there = merit(delta + alpha * step, trial[0], trial[1], trial[2])
             if there <= here - ARMIJO * alpha * promised:
