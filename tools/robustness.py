@@ -76,15 +76,15 @@ CRB_CELLS: Tuple[Tuple[str, Dict], ...] = tuple(
 
 # Light combined loads (light_cases), every DOF free: without play (also on six more seeds:
 # their failures hid from the first seed), and with play, where some of them do not converge
-# yet (fewer cases: each failure costs the whole bound); the frictionless TRB pair too.
-# (name, overrides, a fraction 1/fewer of the cases per seed, preset, seed offsets)
-LIGHT_CELLS: Tuple[Tuple[str, Dict, int, Optional[str], range], ...] = (
-    ('light loads 1 N-10 kN', {}, 1, None, range(1)),
-    ('light loads 1 N-10 kN, seeds 1-6', {}, 1, None, range(1, 7)),
-    ('light loads, clearance 10 um', {'raceway_clearance_m': 10e-6}, 4, None, range(1)),
-    ('light loads, clearance 100 um', {'raceway_clearance_m': 100e-6}, 4, None, range(1)),
-    ('light loads, clearance 200 um', {'raceway_clearance_m': 200e-6}, 4, None, range(1)),
-    ('light loads, trb_pair_example, clearance 50 um', {'raceway_clearance_m': 50e-6}, 4,
+# yet (200 cases too: at 50 the 100 um cell showed none of the 12 that 200 show); the TRB pair.
+# (name, overrides, preset, seed offsets)
+LIGHT_CELLS: Tuple[Tuple[str, Dict, Optional[str], range], ...] = (
+    ('light loads 1 N-10 kN', {}, None, range(1)),
+    ('light loads 1 N-10 kN, seeds 1-6', {}, None, range(1, 7)),
+    ('light loads, clearance 10 um', {'raceway_clearance_m': 10e-6}, None, range(1)),
+    ('light loads, clearance 100 um', {'raceway_clearance_m': 100e-6}, None, range(1)),
+    ('light loads, clearance 200 um', {'raceway_clearance_m': 200e-6}, None, range(1)),
+    ('light loads, trb_pair_example, clearance 50 um', {'raceway_clearance_m': 50e-6},
      'trb_pair_example', range(1)),
 )
 
@@ -210,8 +210,8 @@ def table(n: int, out=sys.stderr) -> List[str]:
     runs += [(name, overrides, False, crb_cases(n), 'crb_n305_example')
              for name, overrides in CRB_CELLS]
     runs += [(name, overrides, False, [case for offset in seeds
-                                       for case in light_cases(max(1, n // fewer), SEED + offset)],
-              preset) for name, overrides, fewer, preset, seeds in LIGHT_CELLS]
+                                       for case in light_cases(n, SEED + offset)],
+              preset) for name, overrides, preset, seeds in LIGHT_CELLS]
     for name, overrides, prescribed, cases, preset in runs:
         stats = sweep(overrides, cases, preset=preset)
         ev, t = np.array(stats.evaluations), np.array(stats.times) * 1e3
