@@ -187,14 +187,15 @@ def test_a_nested_newton_out_of_iterations_below_the_stall_tolerance_has_stalled
     _solve_light_cases((135,), 2 * 186, BearingConfig())
 
 
-STUCK_ROLLER_CASES = ((2, 7, 53), (2, 76, 43), (5, 107, 87))
+STUCK_ROLLER_CASES = ((2, 7, 56), (2, 76, 32), (0, 184, 106))
 
 
 @pytest.mark.parametrize('seed, index, evaluations', STUCK_ROLLER_CASES)
 def test_a_fast_path_stalled_on_a_crawling_roller_searches_its_tilt(seed, index, evaluations):
-    # Light loads of 8-9 kN whose fast path stalls at 5e-6 to 8e-5 on one roller of ~110 N,
-    # its couple in reach by the span test: held and its tilt searched, they converge; left
-    # to crawl, 3 000 evaluations (the bound), 1 389 and 3 000, not converged.
+    # Light loads whose fast path stalls on rollers beyond the budget, their couple in reach
+    # by the span test (seed + 2: at 5e-6 to 8e-5, on one roller of ~110 N): held and their
+    # tilt searched, they converge; left to crawl, 3 056 evaluations (the bound), 1 529 and
+    # 3 076, not converged.
     _solve_light_cases((index,), 2 * evaluations, BearingConfig(), SEED + seed)
 
 

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Light loads (below LIGHT_START_LOAD): the strategies that carry a solve to them.
+Light loads (below LIGHT_LOAD): the strategies that carry a solve to them.
 
 Under a light load few rollers touch, barely, and with play the ring floats in it; the friction
 law then has several equilibria on branches that fold (docs/model.md, known limits). Two
@@ -37,9 +37,13 @@ from .folds import past_folds
 from .newton import fast_newton, nested_newton, PERSISTENT_FREEZE_BELOW
 from .ring import cold_start, load_measure, scales
 
-# A load below this (N; the largest of |F| and |M| / r_C) is first solved at this load and
+# A load below this (N; the largest of |F| and |M| / r_C) is first solved at a heavier one and
 # then lowered: from cold, light loads creep (BENCHMARKS.md).
-LIGHT_START_LOAD = 10e3
+LIGHT_LOAD = 10e3
+# Without play the heavier load is this (with play see STRIBECK_SHARE): above the light load,
+# where the friction law is the paper's. Light loads without play, p99 over seven seeds of
+# 200: starting at 10 kN 217-345 evaluations, 15 kN 199-286, 20 kN 222-277, 30 kN 220-284.
+START_LOAD = 20e3
 # With play the start is heavier, where the play is small beside the elastic approach (taking
 # up the play from 10 kN was most of a light load's work): the load of Z / STRIBECK_SHARE
 # rollers (Stribeck's peak-load share of a radially loaded roller bearing) each at
@@ -59,12 +63,12 @@ FRICTION_RAISE_DECADES = 3.0
 
 
 def start_load(geometry) -> float:
-    """Return the load [N] a light case is first solved at (then lowered): see STRIBECK_SHARE."""
+    """Return the load [N] a light case is first solved at (then lowered): see START_LOAD."""
     if geometry.clearance <= 0.0:
-        return LIGHT_START_LOAD
+        return START_LOAD
     roller = geometry.c_slice * geometry.dl * geometry.n_slices \
         * PLAY_START_APPROACH_MM ** (10.0 / 9.0)                  # q = c dl d^(10/9), Eq. (12)
-    return max(LIGHT_START_LOAD, geometry.n_total / STRIBECK_SHARE * roller)
+    return max(LIGHT_LOAD, geometry.n_total / STRIBECK_SHARE * roller)
 
 
 def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log):

@@ -19,7 +19,7 @@ A solve tries strategies in order until one converges (docs/solver.md):
 
 1. warm starts only: the fast Newton (:func:`.newton.fast_newton`) from the previous
    solution; then the same in CONTINUATION_PARTS equal steps from the previous case;
-2. a light load (below LIGHT_START_LOAD; :mod:`.light`): with play and friction, first solved
+2. a light load (below LIGHT_LOAD; :mod:`.light`): with play and friction, first solved
    without raceway friction and the friction raised; else, or where that ends short, solved at
    a heavier load (:func:`.light.start_load`) and lowered; with play, where both fail, the
    frictionless equilibrium said so (with friction) or the nested Newton with exact rollers
@@ -45,7 +45,7 @@ from .bearing_types import case_problem, implied_case
 from .config import BearingConfig
 from .contact import ContactModel
 from .geometry import build_geometry
-from .light import friction_raised, LIGHT_START_LOAD, lowered_load
+from .light import friction_raised, LIGHT_LOAD, lowered_load
 from .linalg import solve_batched
 from .loadcase import InputError, LoadCase, SolverOptions
 from .newton import (continuation, fast_newton, FAST_ROLLER_REACH, nested_newton,
@@ -180,7 +180,7 @@ class BearingModel:
                 else (delta, w)
         nearest = None
         measure = 0.0 if settled() else load_measure(loads, self.geometry.r_c)
-        light = 0.0 < measure < LIGHT_START_LOAD
+        light = 0.0 < measure < LIGHT_LOAD
         plain = None                    # the frictionless equilibrium, once solved
         lowest = None                   # the lowering's attempt at the lowest load it reached
         if light and self.geometry.clearance > 0.0 and q_m > 0.0:
