@@ -41,8 +41,7 @@ from .ring import cold_start, load_measure, scales
 # then lowered: from cold, light loads creep (BENCHMARKS.md).
 LIGHT_LOAD = 10e3
 # Without play the heavier load is this (with play see STRIBECK_SHARE): above the light load,
-# where the friction law is the paper's. Light loads without play, p99 over seven seeds of
-# 200: starting at 10 kN 217-345 evaluations, 15 kN 199-286, 20 kN 222-277, 30 kN 220-284.
+# where the friction law is the paper's (the shortest tails of 10-30 kN: docs/solver.md).
 START_LOAD = 20e3
 # With play the start is heavier, where the play is small beside the elastic approach (taking
 # up the play from 10 kN was most of a light load's work): the load of Z / STRIBECK_SHARE

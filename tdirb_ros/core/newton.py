@@ -312,6 +312,14 @@ def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOpti
             return cm.energy(ev_, w_) - float(loads[free] @ delta_[free])
         return _l2(r_g_, sc.inverse)
 
+    def ring_step(accepted_rollers=None):
+        # The ring step from the present state (ev, r_g, trust, held): (step, dw, limited).
+        step_, dw_, du_, limited_ = joint_step(rollers, ev, r_g, free, sc.ring,
+                                               RING_STEP_LIMITS * trust, locked=held[1],
+                                               accepted=accepted_rollers)
+        return step_, clip_to_ring(du_, dw_, NESTED_ROLLER_REACH, half_length=0.5 * g.l_we), \
+            limited_
+
     w, ev, r_g, err, tight, held = ring_state(delta, w, 1.0)
     trust = 1.0
     history = [err]
@@ -343,14 +351,6 @@ def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOpti
             status = ended                          # (TIME_LIMIT or EVALUATION_LIMIT)
             break
         iteration += 1
-
-        def ring_step(accepted_rollers=None):
-            step_, dw_, du_, limited_ = joint_step(rollers, ev, r_g, free, sc.ring,
-                                                   RING_STEP_LIMITS * trust, locked=held[1],
-                                                   accepted=accepted_rollers)
-            return step_, clip_to_ring(du_, dw_, NESTED_ROLLER_REACH, half_length=0.5 * g.l_we), \
-                limited_
-
         step, dw, limited = ring_step()
         alpha = 1.0
         accepted = False
