@@ -128,6 +128,17 @@ def test_light_loads_with_play_whose_friction_raise_folds_go_past_the_fold():
     _check_light_cases_with_play(PAST_A_FOLD_CASES, max_evaluations=2 * 1700)
 
 
+# Two light loads at 100 um of play whose continuation past the folds shrank its arc to
+# nothing short of the full friction (a kink of the curve: a roller entering or leaving
+# contact), then `frictionless` (1 604 and 1 302 evaluations). Jumping ahead by the fast path
+# there, 1 337 and 1 185 (bound: 1.5 times the most).
+KINKED_CURVE_CASES = (168, 181)
+
+
+def test_a_continuation_stuck_at_a_kink_of_its_curve_jumps_past_it():
+    _check_light_cases_with_play(KINKED_CURVE_CASES, max_evaluations=2000)
+
+
 # A light load at 100 um of play (seed SEED + 1) whose raise's corrector crosses the full
 # friction. A point past the end was once kept: the curve headed back and the fast path at the
 # end was tried from it unchanged (until the bound); this one ends `frictionless` that way

@@ -61,6 +61,10 @@ MAX_EVALUATIONS = 2000
 # holds in (a nearly singular bordered system; it can send t hundreds of decades off): the
 # arc is halved instead.
 CORRECTOR_REACH = 4.0
+# Where the arc has shrunk below MIN_ARC (a kink of the curve, where a roller enters or leaves
+# contact), the continuation jumps ahead by JUMP_T in t with the fast path, halved up to
+# JUMP_HALVINGS times, at most MAX_JUMPS times (light loads with play: 40 of 600 failed, 34 so).
+JUMP_T, JUMP_HALVINGS, MAX_JUMPS = 0.05, 3, 5
 # A continuation that ended within NEAR_END of its end (in t) without the fast path finishing
 # it gets a nested Newton of at most END_ITERATIONS there; from further off, or unbounded,
 # those runs only spent work (docs/solver.md).
@@ -122,10 +126,25 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
             return None
         return out._replace(iterations=int(spent[0]), roller_iterations=int(spent[1]))
 
+    jumps = 0
     for _ in range(MAX_POINTS):
         # (below t = 0 the curve heads back to where the continuation began, not past a fold)
-        if arc < MIN_ARC or point.t < 0.0 or bounds.ended() or own.ended():
+        if point.t < 0.0 or bounds.ended() or own.ended():
             break
+        if arc < MIN_ARC:
+            jumped = _jumped(rollers, family, free, point, t_end, opts, spent) \
+                if jumps < MAX_JUMPS else None
+            if jumped is None:
+                break
+            jumps += 1
+            out, t = jumped
+            if t >= t_end:
+                return out._replace(iterations=int(spent[0]), roller_iterations=int(spent[1]))
+            point = _Point(out.delta, out.w, t)
+            point.ev = out.evaluation
+            _ring(rollers, family, point, sc)
+            arc, tangent = FIRST_ARC, None
+            continue
         matrix, rates = _bordered(rollers, family, point, sc, idx)
         tangent = _tangent(matrix, scale, tangent)
         if point.t + arc * tangent[-1] >= t_end:
@@ -161,6 +180,20 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
     return start._replace(delta=point.delta, w=point.w, status=SolveStatus.FAST_FAILED,
                           evaluation=point.ev, iterations=int(spent[0]),
                           roller_iterations=int(spent[1]), residual=point.err)
+
+
+def _jumped(rollers, family, free, point, t_end, opts, spent):
+    """Solve by the fast path JUMP_T past ``point`` in t (halved when it fails): (attempt, t)."""
+    step = min(JUMP_T, t_end - point.t)
+    for _ in range(JUMP_HALVINGS + 1):
+        loads, context = family(point.t + step)
+        with context:
+            out = fast_newton(rollers, loads, free, point.delta, point.w, point.delta, opts)
+        spent[:] += (out.iterations, out.roller_iterations)
+        if out.status.converged:
+            return out, point.t + step
+        step *= 0.5
+    return None
 
 
 def _ring(rollers, family, point, sc):
