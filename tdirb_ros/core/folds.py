@@ -63,7 +63,7 @@ MAX_EVALUATIONS = 2000
 CORRECTOR_REACH = 4.0
 # Where the arc has shrunk below MIN_ARC (a kink of the curve, where a roller enters or leaves
 # contact), the continuation jumps ahead by JUMP_T in t with the fast path, halved up to
-# JUMP_HALVINGS times, at most MAX_JUMPS times (light loads with play: 40 of 600 failed, 34 so).
+# JUMP_HALVINGS times, at most MAX_JUMPS times: past the kink a corrector converges again.
 JUMP_T, JUMP_HALVINGS, MAX_JUMPS = 0.05, 3, 5
 # A continuation that ended within NEAR_END of its end (in t) without the fast path finishing
 # it gets a nested Newton of at most END_ITERATIONS there; from further off, or unbounded,
@@ -99,12 +99,18 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
     sc = scales(rollers, family(t_start)[0], free)
     idx = np.flatnonzero(free)
     scale = np.append(RING_STEP_LIMITS[idx], 1.0)        # (free DOFs, t) in like units
-    point = _Point(start.delta, start.w, t_start)
-    point.ev = start.evaluation
-    if point.ev is None:
-        with family(t_start)[1]:
-            point.ev = cm.evaluate(cm.rollers, cm.u(point.delta) - point.w, point.w)
-    _ring(rollers, family, point, sc)
+
+    def on_curve(attempt, t):
+        # The point of ``attempt`` at t, its ring residual evaluated (its contacts if unknown).
+        point_ = _Point(attempt.delta, attempt.w, t)
+        point_.ev = attempt.evaluation
+        if point_.ev is None:
+            with family(t)[1]:
+                point_.ev = cm.evaluate(cm.rollers, cm.u(point_.delta) - point_.w, point_.w)
+        _ring(rollers, family, point_, sc)
+        return point_
+
+    point = on_curve(start, t_start)
     if not point.err < CORRECTOR_TOLERANCE:
         return start._replace(status=SolveStatus.FAST_FAILED, evaluation=point.ev,
                               residual=point.err)
@@ -140,10 +146,7 @@ def past_folds(rollers, family, free, start: Attempt, t_start: float, t_end: flo
             out, t = jumped
             if t >= t_end:
                 return out._replace(iterations=int(spent[0]), roller_iterations=int(spent[1]))
-            point = _Point(out.delta, out.w, t)
-            point.ev = out.evaluation
-            _ring(rollers, family, point, sc)
-            arc, tangent = FIRST_ARC, None
+            point, arc, tangent = on_curve(out, t), FIRST_ARC, None
             continue
         matrix, rates = _bordered(rollers, family, point, sc, idx)
         tangent = _tangent(matrix, scale, tangent)
