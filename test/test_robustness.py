@@ -119,8 +119,8 @@ def test_light_loads_with_play_past_a_fold_solved_by_raising_the_friction():
 
 
 # Two of those whose friction raise itself folds back short of the full friction: they
-# converge only along the curve past the fold (folds.past_folds; 546 and 436 evaluations;
-# `frictionless` without it, 789 and 1 002).
+# converge only along the curve past the fold (folds.past_folds; 727 and 419 evaluations;
+# `frictionless` without it, 1 263 and 927).
 PAST_A_FOLD_CASES = (48, 5)
 
 
@@ -130,9 +130,10 @@ def test_light_loads_with_play_whose_friction_raise_folds_go_past_the_fold():
 
 # Two light loads at 100 um of play whose continuation past the folds shrank its arc to
 # nothing short of the full friction (a kink of the curve: a roller entering or leaving
-# contact), then `frictionless` (1 604 and 1 302 evaluations). Jumping ahead by the fast path
-# there, 1 337 and 1 185 (bound: 1.5 times the most).
-KINKED_CURVE_CASES = (168, 181)
+# contact), then `frictionless` (1 811 and 1 539 evaluations). Jumping ahead by the fast path
+# there, 1 659 and 1 315 (bound: 1.2 times the most: these run close to the solve's own
+# 3 000).
+KINKED_CURVE_CASES = (113, 168)
 
 
 def test_a_continuation_stuck_at_a_kink_of_its_curve_jumps_past_it():
@@ -154,9 +155,9 @@ def test_a_corrector_that_crosses_the_end_of_the_raise_finishes_there():
 def test_a_continuation_that_ends_near_the_full_friction_gets_a_brief_nested_newton():
     # A combined light load at 200 um of play whose continuation gets within 1e-2 decades of
     # the full friction, the fast path failing from every point: a nested Newton of at most
-    # 20 iterations there converges (stalled below the stall tolerance, 1 364 evaluations;
-    # `frictionless` without it, 1 454).
-    _check_light_cases_with_play((15,), max_evaluations=2 * 1364, config=BearingConfig()
+    # 20 iterations there converges (stalled below the stall tolerance, 1 165 evaluations;
+    # `frictionless` without it, 1 053).
+    _check_light_cases_with_play((5,), max_evaluations=2 * 1165, config=BearingConfig()
                                  .with_overrides({'raceway_clearance_m': 200e-6}))
 
 
@@ -198,15 +199,15 @@ def test_a_nested_newton_out_of_iterations_below_the_stall_tolerance_has_stalled
     _solve_light_cases((135,), 2 * 186, BearingConfig())
 
 
-STUCK_ROLLER_CASES = ((2, 7, 56), (2, 76, 32), (0, 184, 106))
+STUCK_ROLLER_CASES = ((2, 76, 32), (2, 89, 28), (0, 14, 140))
 
 
 @pytest.mark.parametrize('seed, index, evaluations', STUCK_ROLLER_CASES)
 def test_a_fast_path_stalled_on_a_crawling_roller_searches_its_tilt(seed, index, evaluations):
     # Light loads whose fast path stalls on rollers beyond the budget, their couple in reach
-    # by the span test (seed + 2: at 5e-6 to 8e-5, on one roller of ~110 N): held and their
-    # tilt searched, they converge; left to crawl, 3 056 evaluations (the bound), 1 529 and
-    # 3 076, not converged.
+    # by the span test: held and their tilt searched, they converge; left to crawl
+    # (newton.MAX_BALANCES 0), 585, 276 and 348 evaluations (on another CPU once 1 529 to
+    # 3 076, not converged).
     _solve_light_cases((index,), 2 * evaluations, BearingConfig(), SEED + seed)
 
 
@@ -489,8 +490,8 @@ def test_a_tilted_cold_start_has_its_rollers_tilted_and_seated(paper_model):
 HELD_TILTS = [  # a light roller whose moment balances only between two slices
     ({}, (337681.1113863534, 149197.34414497757, -69663.07357422647, -77402.26017098861,
           340047.05394677405), None),
-    ({}, (653008.4455793217, 77196.41703728511, -135209.99621910264, 0.0, 0.0),
-     (6.78927464848931e-05, 0.002998064079076067)),
+    ({'crown_profile': 'lundberg'}, (260056.8459940001, -164008.0138762091, 528181.7817707295,
+                                     0.0, 0.0), (-0.0004292297356084444, 0.0029977304193172924)),
     ({'crown_profile': 'flat'}, (426635.4893978342, -63103.435933540255, -362055.94177316077,
                                  0.0, 0.0), (0.0007597493151055915, -0.000436869457290816)),
     ({'slices': 10}, (438021.1, 51716.6, 53355.4, 0.0, 0.0), (2.5096e-3, 6.170e-4)),
