@@ -310,6 +310,18 @@ def _kept_history(path: Path) -> str:
     return text[at:] if at >= 0 else ''
 
 
+def _held_dispatch() -> str:
+    """Return the numpy and OpenBLAS kernels the environment holds (the Makefile sets them)."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_features__
+    except ImportError:                     # (numpy 1.x keeps it in numpy.core)
+        __cpu_features__ = {}
+    best = [f for f in ('X86_V4', 'X86_V3', 'X86_V2') if __cpu_features__.get(f)]
+    return (f'numpy {best[0] if best else platform.machine()} (NPY_DISABLE_CPU_FEATURES='
+            f'{os.environ.get("NPY_DISABLE_CPU_FEATURES", "")!r}), OpenBLAS '
+            f'{os.environ.get("OPENBLAS_CORETYPE", "auto")}')
+
+
 def main(argv=None) -> int:
     """Run the benchmarks and write the report."""
     parser = argparse.ArgumentParser(prog='python -m tools.bench', description=__doc__)
@@ -328,7 +340,8 @@ def main(argv=None) -> int:
         '',
         f'- machine: {cpu_model()}, {os.cpu_count()} cores, {platform.system()} '
         f'{platform.release()}',
-        f'- Python {platform.python_version()}, numpy {np.__version__}',
+        f'- Python {platform.python_version()}, numpy {np.__version__}; CPU dispatch held at '
+        f'{_held_dispatch()}',
         f'- date: {time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}',
         f'- repeats: {REPEATS} passes over each sweep',
         f'- speed of this machine during the run: one evaluation of all 80 rollers '
