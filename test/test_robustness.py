@@ -161,6 +161,15 @@ def test_a_continuation_that_ends_near_the_full_friction_gets_a_brief_nested_new
                                  .with_overrides({'raceway_clearance_m': 200e-6}))
 
 
+def test_a_raise_whose_first_step_fails_is_begun_again_by_the_nested_newton():
+    # An 18 N combined load at 10 um of play: the fast path from the frictionless state,
+    # friction at 1e-3 of its own, stalls at 8e-5 and the lowering ends short; with that first
+    # step searched (the nested Newton, after the lowering) the raise converges (814
+    # evaluations; `frictionless` without, 613).
+    _solve_light_cases((23,), 2 * 814, BearingConfig().with_overrides(
+        {'raceway_clearance_m': 10e-6}))
+
+
 @pytest.mark.parametrize('component', ['mx', 'my'])
 def test_a_light_moment_at_200_um_of_play_converges(component):
     # 1 N m about either tilt axis: the frictionless state floats on ~46 rollers, most under

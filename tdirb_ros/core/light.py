@@ -34,7 +34,7 @@ import math
 
 from .attempts import in_steps
 from .folds import past_folds
-from .newton import fast_newton, nested_newton, PERSISTENT_FREEZE_BELOW
+from .newton import fast_newton, nested_newton, PERSISTENT_FREEZE_BELOW, STALL_BELOW
 from .ring import cold_start, load_measure, scales
 
 # A load below this (N; the largest of |F| and |M| / r_C) is first solved at a heavier one and
@@ -70,7 +70,7 @@ def start_load(geometry) -> float:
     return max(LIGHT_LOAD, geometry.n_total / STRIBECK_SHARE * roller)
 
 
-def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log):
+def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log, plain=None):
     """
     Solve a light load without raceway friction, then raise the friction to its own.
 
@@ -81,34 +81,46 @@ def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log):
     mobilisation load falls from FRICTION_RAISE_DECADES above the case's ``q_m``, each
     step a warm fast solve from the secant prediction, halved when it fails; where that
     branch folds back too, along its curve past the fold (:func:`.folds.past_folds`).
-    Returns (the converged attempt at ``q_m`` (in ``log``) or None, and the frictionless
-    result when it converged, else None).
+    Given ``plain`` (the frictionless result of a call whose first step failed), the raise
+    begins again with that first step by the nested Newton: a ring floating in its play
+    can have almost no stiffness along the push of even that little friction, and the
+    fast path's full steps overshoot.
+    Returns (the converged attempt at ``q_m`` (in ``log``) or None, the frictionless
+    result when it converged, else None, and whether the first step failed).
     """
-    twin = model.frictionless_twin()
-    left = bounds.left(opts)
-    if left is None:
-        return None, None
-    evaluated0 = twin.contact.evaluated_rollers
-    plain = twin.solve(case, options=left)
-    model.contact.evaluated_rollers += twin.contact.evaluated_rollers - evaluated0
-    log.spent += (plain.iterations, plain.roller_iterations)
-    if not plain.converged:
-        return None, None
-    out = fast_newton(model.rollers, loads, free, plain.state.delta, plain.state.w, target,
-                      opts)
-    if log.add(out).status.converged:
-        return out, plain
-
     family = raise_family(model, loads, q_m)
 
     def raised(prev, _, to):
         with family(to)[1]:
             return fast_newton(model.rollers, loads, free, prev.delta, prev.w, target, opts)
 
-    out = raised(plain.state, 0.0, 0.0)
+    if plain is None:
+        twin = model.frictionless_twin()
+        left = bounds.left(opts)
+        if left is None:
+            return None, None, False
+        evaluated0 = twin.contact.evaluated_rollers
+        plain = twin.solve(case, options=left)
+        model.contact.evaluated_rollers += twin.contact.evaluated_rollers - evaluated0
+        log.spent += (plain.iterations, plain.roller_iterations)
+        if not plain.converged:
+            return None, None, False
+        out = fast_newton(model.rollers, loads, free, plain.state.delta, plain.state.w,
+                          target, opts)
+        if log.add(out).status.converged:
+            return out, plain, False
+        out = raised(plain.state, 0.0, 0.0)
+    else:
+        with family(0.0)[1]:
+            out = nested_newton(model.rollers, loads, free, plain.state.delta, plain.state.w,
+                                opts, bounds, PERSISTENT_FREEZE_BELOW)
+            if not out.status.converged and out.residual < STALL_BELOW:
+                log.count(out)
+                out = fast_newton(model.rollers, loads, free, out.delta, out.w, target, opts,
+                                  out.evaluation)
     log.count(out)
     if not out.status.converged:
-        return None, plain
+        return None, plain, True
     out, done = in_steps(out, FRICTION_RAISE_DECADES, MIN_DECADE_STEP, raised, log, bounds,
                          secant=True)
     if done < FRICTION_RAISE_DECADES:
@@ -117,8 +129,8 @@ def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log):
                          opts, bounds)
         if not out.status.converged:
             log.count(out)
-            return None, plain
-    return log.add(out), plain
+            return None, plain, False
+    return log.add(out), plain, False
 
 
 def raise_family(model, loads, q_m):

@@ -21,9 +21,10 @@ A solve tries strategies in order until one converges (docs/solver.md):
    solution; then the same in CONTINUATION_PARTS equal steps from the previous case;
 2. a light load (below LIGHT_LOAD; :mod:`.light`): with play and friction, first solved
    without raceway friction and the friction raised; else, or where that ends short, solved at
-   a heavier load (:func:`.light.start_load`) and lowered; with play, where both fail, the
-   frictionless equilibrium said so (with friction) or the nested Newton with exact rollers
-   (without); a bearing with play: briefly from the cold start that takes up the play, else
+   a heavier load (:func:`.light.start_load`) and lowered; with play, where both fail, a raise
+   that failed at its first step once more with that step searched, then the frictionless
+   equilibrium said so (with friction), or the nested Newton with exact rollers (without); a
+   bearing with play: briefly from the cold start that takes up the play, else
    solved without play and the play opened;
 3. from cold (a cold start, or after the above failed): the nested Newton to a ring residual
    of COLD_HANDOFF only, then the fast Newton from there; free tilts that defeat it are held
@@ -182,12 +183,13 @@ class BearingModel:
         measure = 0.0 if settled() else load_measure(loads, self.geometry.r_c)
         light = 0.0 < measure < LIGHT_LOAD
         plain = None                    # the frictionless equilibrium, once solved
+        first_failed = False            # the raise failed at its first step
         lowest = None                   # the lowering's attempt at the lowest load it reached
         if light and self.geometry.clearance > 0.0 and q_m > 0.0:
             # 2. A light load with play and friction: its friction-held states lie on
             # branches that fold. Solved without raceway friction, then with it raised.
-            raised, plain = friction_raised(self, case, loads, free, delta, q_m, opts, bounds,
-                                            log)
+            raised, plain, first_failed = friction_raised(self, case, loads, free, delta, q_m,
+                                                          opts, bounds, log)
             if raised is not None:
                 out = raised
         if light and not settled():
@@ -209,7 +211,14 @@ class BearingModel:
                     if not settled():
                         out = self._nested(loads, free, begin, 0.0, delta, opts, bounds, log,
                                            exact_rollers=True)[0]
-            elif plain is not None and not bounds.ended():
+            elif first_failed and not bounds.ended():
+                # A raise that failed at its first step, once more with that step searched
+                # (last: where the lowering gets there, it does so sooner).
+                raised, _, _ = friction_raised(self, case, loads, free, delta, q_m, opts,
+                                               bounds, log, plain)
+                if raised is not None:
+                    out = raised
+            if plain is not None and not settled() and not bounds.ended():
                 # Out of reach of the frictionless equilibrium and of the lowering, the
                 # friction-held states were out of reach of the later strategies too (none
                 # reached one in the sweeps; they ran to the bound): that equilibrium is the
