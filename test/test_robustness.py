@@ -32,7 +32,7 @@ from tools.robustness import CELLS, light_cases, ONE_ROW_CELLS, outer_ring_imbal
 
 CASES_PER_CELL = 12
 # The worst cold solve of a sweep, in whole-bearing evaluations (machine-free), for every cell,
-# play included (the bench's 200-case cells: at most 273).
+# play included (the bench's 200-case cells: at most 297).
 MAX_EVALUATIONS = 300
 
 
@@ -278,8 +278,10 @@ THROWN_CORRECTOR_CASES = (37,) + PAST_A_FOLD_CASES
 # converged on an Intel one: the path follows the last digits): an edge roller of ~1 kN whose
 # couple is out of reach crawled in every roller solve of the nested Newton, the ring
 # residual too noisy for its line search. With its tilt held (newton.CRAWL_LOCK_BELOW) 100 and
-# 70 evaluations.
-CRAWLING_ROLLER_CASES = (('lundberg', 66), ('flat', 99))
+# 70 evaluations. The third, crown flat, took 1 100 with the tilts held from a ring residual of
+# 1e-2 only: its rough run stopped at 9e-3 and the nested Newton crawled to the end; held from
+# 3e-2, the rough run gets to 1.4e-5 and the fast path finishes (47).
+CRAWLING_ROLLER_CASES = (('lundberg', 66), ('flat', 99), ('flat', 26))
 
 
 @pytest.mark.parametrize('crown, index', CRAWLING_ROLLER_CASES,

@@ -92,8 +92,9 @@ STALL_BELOW = 1e-3
 PERSISTENT_FREEZE_BELOW = 1e-4
 # Ring residual (scaled) below which the nested Newton's roller solves hold the tilt of any
 # roller that crawls with its couple out of reach (rollers.equilibrate): one that crawls
-# leaves the ring residual too noisy for the line search to accept any step.
-CRAWL_LOCK_BELOW = 1e-2
+# leaves the ring residual too noisy for the line search to accept any step. Above the
+# hand-off residual (COLD_HANDOFF), so that rough runs too end with such rollers held.
+CRAWL_LOCK_BELOW = 3e-2
 # A rough run (a start for the fast path) gives up when after ROUGH_PATIENCE iterations the
 # ring residual has not fallen by a tenth: the solver then tries a better-posed start instead.
 ROUGH_PATIENCE = 12
