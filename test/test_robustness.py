@@ -285,7 +285,7 @@ CRAWLING_ROLLER_CASES = (('lundberg', 66), ('flat', 99), ('flat', 26))
 
 
 @pytest.mark.parametrize('crown, index', CRAWLING_ROLLER_CASES,
-                         ids=[crown for crown, _ in CRAWLING_ROLLER_CASES])
+                         ids=[f'{crown}-{index}' for crown, index in CRAWLING_ROLLER_CASES])
 def test_a_crawling_edge_roller_does_not_stall_the_nested_newton(crown, index):
     _check_sweep({'crown_profile': crown}, [random_cases(index + 1, False)[index]])
 
