@@ -34,7 +34,8 @@ import math
 
 from .attempts import in_steps
 from .folds import past_folds
-from .newton import fast_newton, nested_newton, PERSISTENT_FREEZE_BELOW, STALL_BELOW
+from .newton import fast_newton, nested_newton, PERSISTENT_FREEZE_BELOW, ROUGH_STALL_SPAN, \
+    STALL_BELOW
 from .ring import cold_start, load_measure, scales
 
 # A load below this (N; the largest of |F| and |M| / r_C) is first solved at a heavier one and
@@ -195,7 +196,7 @@ def lowered_load(model, loads, free, prescribed, target, opts, bounds, log, brie
                 return out
             log.count(out)
             rough = model._rough(loads * scale, free, prev.delta, prev.w, brief, bounds,
-                                 handoff)
+                                 handoff, ROUGH_STALL_SPAN)
             if not rough.status.converged:      # (a nested run from here would creep)
                 return rough
             log.count(rough)
