@@ -433,6 +433,14 @@ def _check_frictionless_state(plain, case, r, options):
     assert outer_ring_imbalance(plain, r) <= 1e-5 + FLOATING_ROLLERS_N / f_ref
 
 
+def test_a_lowering_that_ends_at_a_fold_goes_on_past_it():
+    # (286, 408, 116) N at 100 um of play: the raise ends at a fold at 1.98 of its 3 decades
+    # and its curve past it heads back, and the lowering ends at a fold 0.7 decades above the
+    # load: `frictionless` (946 evaluations). Along the lowering's curve past its fold it
+    # converges (2 517: 1 571 along the curve).
+    _check_light_cases_with_play((136,), max_evaluations=2 * 2517)
+
+
 def _solve_light_cases(indices, max_evaluations, config, seed=SEED):
     # light_cases(seed)[indices] solved cold: each converges within max_evaluations.
     model = BearingModel(config)

@@ -162,7 +162,9 @@ def lowered_load(model, loads, free, prescribed, target, opts, bounds, log, brie
     measured 7 -> 27 failures in 40 light cases at 10 um.) ``brief``: the options of those
     brief nested runs; ``handoff``: the ring residual at which the start and the rough runs
     hand over to the fast path. Returns (the attempt at the load itself or None, the attempt
-    at the lowest load reached or None).
+    at the lowest load reached or None, and where the steps ended short, a function that
+    continues from there along the curve past its fold (:func:`.folds.past_folds`) and
+    returns that attempt, else None).
     """
     def own_friction(scale):        # each load with its own friction mobilisation
         f_ref = scales(model.rollers, loads * scale, free).f_ref
@@ -184,7 +186,7 @@ def lowered_load(model, loads, free, prescribed, target, opts, bounds, log, brie
         if out is not None:
             break
     if out is None:
-        return None, None
+        return None, None, None
     decades = math.log10(start)
 
     def lower(prev, _, to):
@@ -207,4 +209,17 @@ def lowered_load(model, loads, free, prescribed, target, opts, bounds, log, brie
                                  brief, bounds, PERSISTENT_FREEZE_BELOW)
 
     out, lowered = in_steps(out, decades, MIN_DECADE_STEP, lower, log, bounds)
-    return (out if lowered == decades else None), out
+    if lowered == decades:
+        return out, out, None
+
+    def onward():
+        # Along the lowering's curve past the fold where its steps ended (the load the
+        # parameter, its own friction mobilisation at each).
+        def family(t):
+            scale = 10.0 ** (decades - t) if t < decades else 1.0
+            return loads * scale, own_friction(scale)
+        past = past_folds(model.rollers, family, free, out, lowered, decades, opts, bounds)
+        log.count(past)
+        return past
+
+    return None, out, onward

@@ -185,6 +185,7 @@ class BearingModel:
         plain = None                    # the frictionless equilibrium, once solved
         first_failed = False            # the raise failed at its first step
         lowest = None                   # the lowering's attempt at the lowest load it reached
+        onward = None                   # the lowering continued past its fold, where it folded
         if light and self.geometry.clearance > 0.0 and q_m > 0.0:
             # 2. A light load with play and friction: its friction-held states lie on
             # branches that fold. Solved without raceway friction, then with it raised.
@@ -194,8 +195,8 @@ class BearingModel:
                 out = raised
         if light and not settled():
             # 2a. A light load: solved at a heavier one first, then lowered.
-            lowered, lowest = lowered_load(self, loads, free, prescribed, delta, opts, bounds,
-                                           log, _brief(opts), COLD_HANDOFF)
+            lowered, lowest, onward = lowered_load(self, loads, free, prescribed, delta, opts,
+                                                   bounds, log, _brief(opts), COLD_HANDOFF)
             if lowered is not None:
                 out = log.add(lowered)
         if light and self.geometry.clearance > 0.0 and not settled():
@@ -218,6 +219,13 @@ class BearingModel:
                                                bounds, log, plain)
                 if raised is not None:
                     out = raised
+            if self.geometry.mu > 0.0 and onward is not None and not settled() \
+                    and not bounds.ended():
+                # Last, the lowering along its curve past the fold where it ended (before
+                # the first step searched it took the bound where that converges).
+                past = onward()
+                if past.status.converged:
+                    out = log.add(past)
             if plain is not None and not settled() and not bounds.ended():
                 # Out of reach of the frictionless equilibrium and of the lowering, the
                 # friction-held states were out of reach of the later strategies too (none
