@@ -10,14 +10,6 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export ROS_DOMAIN_ID ?= 42
 unexport ROS_LOCALHOST_ONLY
 
-# numpy's and OpenBLAS's CPU dispatch held at their x86-64-v3 (AVX2) kernels: solves near a
-# fold or a stall follow the last digits of the arithmetic, which AVX-512 kernels round
-# otherwise, so that the tests' cases and the bench's counts are the same on every such machine.
-ifeq ($(shell uname -m),x86_64)
-export NPY_DISABLE_CPU_FEATURES ?= X86_V4 AVX512_ICL AVX512_SPR
-export OPENBLAS_CORETYPE ?= Haswell
-endif
-
 # Run tests in a private network namespace that has only loopback, where the machine allows
 # it (root or unprivileged user namespaces); otherwise the variables above confine DDS alone.
 NETNS := $(shell if unshare -rn sh -c 'ip link set lo up' 2>/dev/null; then echo 'unshare -rn'; \

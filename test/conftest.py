@@ -25,12 +25,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 # Guard rails: set before any rclpy import, so no test can multicast.
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('ROS_DOMAIN_ID', '42')
-# The CPU dispatch the Makefile holds (see there), for pytest run by hand; before numpy loads.
-if os.uname().machine == 'x86_64' and 'numpy' not in sys.modules:
-    os.environ.setdefault('NPY_DISABLE_CPU_FEATURES', 'X86_V4 AVX512_ICL AVX512_SPR')
-    os.environ.setdefault('OPENBLAS_CORETYPE', 'Haswell')
+# The CPU dispatch the tests' cases were found with (tools/machine.py); before numpy loads.
+from tools.machine import hold_cpu_dispatch  # noqa: E402
 
-import pytest  # noqa: E402
+hold_cpu_dispatch()
+
+import pytest  # noqa: E402, I100  (after the dispatch is held)
 
 from tdirb_ros.core import BearingConfig, BearingModel, LoadCase  # noqa: E402
 

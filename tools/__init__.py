@@ -11,4 +11,13 @@
 # WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
 # See the License for the specific language governing permissions and
 # limitations under the License.
-"""Developer tools of the checkout (not installed): bag generator, benchmarks, demo."""
+"""
+Developer tools of the checkout (not installed): bag generator, benchmarks, demo.
+
+Each of them, and the tests (test/conftest.py), runs with the CPU dispatch held
+(:func:`.machine.hold_cpu_dispatch`): set here, before any of them loads numpy.
+"""
+
+from .machine import hold_cpu_dispatch
+
+hold_cpu_dispatch()

@@ -311,7 +311,7 @@ def _kept_history(path: Path) -> str:
 
 
 def _held_dispatch() -> str:
-    """Return the numpy and OpenBLAS kernels the environment holds (the Makefile sets them)."""
+    """Return the numpy and OpenBLAS kernels the environment holds (machine.hold_cpu_dispatch)."""
     try:
         from numpy._core._multiarray_umath import __cpu_features__
     except ImportError:                     # (numpy 1.x keeps it in numpy.core)

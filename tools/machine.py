@@ -12,10 +12,25 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""What the benchmarks report about the machine they ran on: its CPU and the stolen time."""
+"""What the benchmarks report about the machine they ran on; the CPU dispatch they hold."""
 
+import os
 from pathlib import Path
 import platform
+
+# numpy's and OpenBLAS's CPU dispatch held at their x86-64-v3 (AVX2) kernels for the tests and
+# the developer tools: solves near a fold or a stall follow the last digits of the arithmetic,
+# which AVX-512 kernels round otherwise, so the tests' cases and the bench's counts are then the
+# same on every x86-64 machine with AVX2 (docs/solver.md, "The last digits choose the path").
+HELD_DISPATCH = {'NPY_DISABLE_CPU_FEATURES': 'X86_V4 AVX512_ICL AVX512_SPR',
+                 'OPENBLAS_CORETYPE': 'Haswell'}
+
+
+def hold_cpu_dispatch():
+    """Set HELD_DISPATCH where the environment does not (x86-64 only); before numpy loads."""
+    if platform.machine() == 'x86_64':
+        for name, value in HELD_DISPATCH.items():
+            os.environ.setdefault(name, value)
 
 
 class StealMeter:
