@@ -71,7 +71,7 @@ def start_load(geometry) -> float:
     return max(LIGHT_LOAD, geometry.n_total / STRIBECK_SHARE * roller)
 
 
-def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log, plain=None):
+def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log):
     """
     Solve a light load without raceway friction, then raise the friction to its own.
 
@@ -82,47 +82,70 @@ def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log, pl
     mobilisation load falls from FRICTION_RAISE_DECADES above the case's ``q_m``, each
     step a warm fast solve from the secant prediction, halved when it fails; where that
     branch folds back too, along its curve past the fold (:func:`.folds.past_folds`).
-    Given ``plain`` (the frictionless result of a call whose first step failed), the raise
-    begins again with that first step by the nested Newton: a ring floating in its play
-    can have almost no stiffness along the push of even that little friction, and the
-    fast path's full steps overshoot.
     Returns (the converged attempt at ``q_m`` (in ``log``) or None, the frictionless
-    result when it converged, else None, and whether the first step failed).
+    result when it converged, else None, and whether the first step failed: then
+    :func:`friction_raised_again` may begin once more from that result).
     """
+    twin = model.frictionless_twin()
+    left = bounds.left(opts)
+    if left is None:
+        return None, None, False
+    evaluated0 = twin.contact.evaluated_rollers
+    plain = twin.solve(case, options=left)
+    model.contact.evaluated_rollers += twin.contact.evaluated_rollers - evaluated0
+    log.spent += (plain.iterations, plain.roller_iterations)
+    if not plain.converged:
+        return None, None, False
+    out = fast_newton(model.rollers, loads, free, plain.state.delta, plain.state.w, target,
+                      opts)
+    if log.add(out).status.converged:
+        return out, plain, False
     family = raise_family(model, loads, q_m)
-
-    def raised(prev, _, to):
-        with family(to)[1]:
-            return fast_newton(model.rollers, loads, free, prev.delta, prev.w, target, opts)
-
-    if plain is None:
-        twin = model.frictionless_twin()
-        left = bounds.left(opts)
-        if left is None:
-            return None, None, False
-        evaluated0 = twin.contact.evaluated_rollers
-        plain = twin.solve(case, options=left)
-        model.contact.evaluated_rollers += twin.contact.evaluated_rollers - evaluated0
-        log.spent += (plain.iterations, plain.roller_iterations)
-        if not plain.converged:
-            return None, None, False
-        out = fast_newton(model.rollers, loads, free, plain.state.delta, plain.state.w,
-                          target, opts)
-        if log.add(out).status.converged:
-            return out, plain, False
-        out = raised(plain.state, 0.0, 0.0)
-    else:
-        with family(0.0)[1]:
-            out = nested_newton(model.rollers, loads, free, plain.state.delta, plain.state.w,
-                                opts, bounds, PERSISTENT_FREEZE_BELOW)
-            if not out.status.converged and out.residual < STALL_BELOW:
-                log.count(out)
-                out = fast_newton(model.rollers, loads, free, out.delta, out.w, target, opts,
-                                  out.evaluation)
+    step = _raise_step(model, family, free, target, opts)
+    out = step(plain.state, 0.0, 0.0)
     log.count(out)
     if not out.status.converged:
         return None, plain, True
-    out, done = in_steps(out, FRICTION_RAISE_DECADES, MIN_DECADE_STEP, raised, log, bounds,
+    return _raised_on(model, family, step, free, out, opts, bounds, log), plain, False
+
+
+def friction_raised_again(model, plain, loads, free, target, q_m, opts, bounds, log):
+    """
+    Raise the friction as :func:`friction_raised` does, from ``plain``, its first step searched.
+
+    For a raise whose first step failed: a ring floating in its play can have almost no
+    stiffness along the push of even that little friction, and the fast path's full steps
+    overshoot, so that step is taken by the nested Newton. Returns the converged attempt at
+    ``q_m`` (in ``log``) or None.
+    """
+    family = raise_family(model, loads, q_m)
+    with family(0.0)[1]:
+        out = nested_newton(model.rollers, loads, free, plain.state.delta, plain.state.w,
+                            opts, bounds, PERSISTENT_FREEZE_BELOW)
+        if not out.status.converged and out.residual < STALL_BELOW:
+            log.count(out)
+            out = fast_newton(model.rollers, loads, free, out.delta, out.w, target, opts,
+                              out.evaluation)
+    log.count(out)
+    if not out.status.converged:
+        return None
+    return _raised_on(model, family, _raise_step(model, family, free, target, opts), free,
+                      out, opts, bounds, log)
+
+
+def _raise_step(model, family, free, target, opts):
+    # One step of the raise: the fast path from ``prev`` with the friction raised to ``to``.
+    def step(prev, _, to):
+        loads, friction = family(to)
+        with friction:
+            return fast_newton(model.rollers, loads, free, prev.delta, prev.w, target, opts)
+    return step
+
+
+def _raised_on(model, family, step, free, out, opts, bounds, log):
+    # The raise from its first step ``out`` (at t = 0) to the case's own friction, in steps,
+    # past a fold of its branch where there is one: the converged attempt (in ``log``) or None.
+    out, done = in_steps(out, FRICTION_RAISE_DECADES, MIN_DECADE_STEP, step, log, bounds,
                          secant=True)
     if done < FRICTION_RAISE_DECADES:
         # Its branch folds back short of the case's own friction: along the curve past it.
@@ -130,8 +153,8 @@ def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log, pl
                          opts, bounds)
         if not out.status.converged:
             log.count(out)
-            return None, plain, False
-    return log.add(out), plain, False
+            return None
+    return log.add(out)
 
 
 def raise_family(model, loads, q_m):

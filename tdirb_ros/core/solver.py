@@ -46,7 +46,7 @@ from .bearing_types import case_problem, implied_case
 from .config import BearingConfig
 from .contact import ContactModel
 from .geometry import build_geometry
-from .light import friction_raised, LIGHT_LOAD, lowered_load
+from .light import friction_raised, friction_raised_again, LIGHT_LOAD, lowered_load
 from .linalg import solve_batched
 from .loadcase import InputError, LoadCase, SolverOptions
 from .newton import (continuation, fast_newton, FAST_ROLLER_REACH, nested_newton,
@@ -212,20 +212,20 @@ class BearingModel:
                     if not settled():
                         out = self._nested(loads, free, begin, 0.0, delta, opts, bounds, log,
                                            exact_rollers=True)[0]
-            elif first_failed and not bounds.ended():
-                # A raise that failed at its first step, once more with that step searched
-                # (last: where the lowering gets there, it does so sooner).
-                raised, _, _ = friction_raised(self, case, loads, free, delta, q_m, opts,
-                                               bounds, log, plain)
-                if raised is not None:
-                    out = raised
-            if self.geometry.mu > 0.0 and onward is not None and not settled() \
-                    and not bounds.ended():
-                # Last, the lowering along its curve past the fold where it ended (before
-                # the first step searched it took the bound where that converges).
-                past = onward()
-                if past.status.converged:
-                    out = log.add(past)
+            else:
+                if first_failed and not bounds.ended():
+                    # A raise that failed at its first step, once more with that step
+                    # searched (last: where the lowering gets there, it does so sooner).
+                    raised = friction_raised_again(self, plain, loads, free, delta, q_m, opts,
+                                                   bounds, log)
+                    if raised is not None:
+                        out = raised
+                if onward is not None and not settled() and not bounds.ended():
+                    # Last, the lowering along its curve past the fold where it ended
+                    # (before the first step searched it took the bound where that converges).
+                    past = onward()
+                    if past.status.converged:
+                        out = log.add(past)
             if plain is not None and not settled() and not bounds.ended():
                 # Out of reach of the frictionless equilibrium and of the lowering, the
                 # friction-held states were out of reach of the later strategies too (none
