@@ -183,6 +183,18 @@ def test_a_raise_whose_first_step_fails_is_begun_again_by_the_nested_newton():
         {'raceway_clearance_m': 10e-6}))
 
 
+# Two combined light loads at 100 um of play (9.6 N and 32 N) whose frictionless state floats
+# on a few barely loaded rollers, the ring's softest mode ~1e-7 of its stiffest: Newton's step
+# along it overshoots however it is searched, and the raise, the lowering and both curves past
+# their folds ran to the bench's bound or ended `frictionless` (3 062 and 2 987 evaluations).
+# The pseudo-transient flow from the frictionless state converges (257 and 296).
+FLOATING_RING_CASES = (52, 106)
+
+
+def test_a_ring_floating_on_barely_loaded_rollers_flows_to_its_friction_held_state():
+    _check_light_cases_with_play(FLOATING_RING_CASES, max_evaluations=2 * 296)
+
+
 @pytest.mark.parametrize('component', ['mx', 'my'])
 def test_a_light_moment_at_200_um_of_play_converges(component):
     # 1 N m about either tilt axis: the frictionless state floats on ~46 rollers, most under

@@ -21,7 +21,8 @@ continuations reach them from a state the cold strategies find (docs/solver.md, 
 and 2a):
 
 * :func:`friction_raised` - from the frictionless equilibrium (a twin model), the friction
-  raised to the case's own, past the folds of its branch where needed;
+  taken at once, by a pseudo-transient flow, or raised to the case's own, past the folds of
+  its branch where needed;
 * :func:`lowered_load` - from the same case at :func:`start_load`, the load lowered.
 
 Both take the :class:`~.solver.BearingModel` whose solve they serve and use its play and
@@ -34,8 +35,8 @@ import math
 
 from .attempts import in_steps
 from .folds import past_folds
-from .newton import fast_newton, nested_newton, PERSISTENT_FREEZE_BELOW, ROUGH_STALL_SPAN, \
-    STALL_BELOW
+from .newton import fast_newton, nested_newton, PERSISTENT_FREEZE_BELOW, pseudo_transient, \
+    ROUGH_STALL_SPAN, STALL_BELOW
 from .ring import cold_start, load_measure, scales
 
 # A load below this (N; the largest of |F| and |M| / r_C) is first solved at a heavier one and
@@ -78,7 +79,10 @@ def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log):
     With play, light loads have several equilibria where the friction holds a few
     rollers (docs/model.md), on branches that slide steeply or fold: a lowering from a
     heavier load often ends at such a fold. Without friction (solved by a twin model) the
-    ring goes where its play lets it; from there the friction comes in as the
+    ring goes where its play lets it; from there the fast path takes the friction at once,
+    else the ring flows to it (:func:`.newton.pseudo_transient`: a ring floating on a few
+    barely loaded rollers has a mode almost without stiffness, along which Newton's steps
+    overshoot), else the friction comes in as the
     mobilisation load falls from FRICTION_RAISE_DECADES above the case's ``q_m``, each
     step a warm fast solve from the secant prediction, halved when it fails; where that
     branch folds back too, along its curve past the fold (:func:`.folds.past_folds`).
@@ -98,6 +102,10 @@ def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log):
         return None, None, False
     out = fast_newton(model.rollers, loads, free, plain.state.delta, plain.state.w, target,
                       opts)
+    if log.add(out).status.converged:
+        return out, plain, False
+    out = pseudo_transient(model.rollers, loads, free, plain.state.delta, plain.state.w, target,
+                           opts, bounds)
     if log.add(out).status.converged:
         return out, plain, False
     family = raise_family(model, loads, q_m)

@@ -104,6 +104,18 @@ ROUGH_PROGRESS = 0.9
 # searches cost ~40 evaluations an iteration, and the halved load step after it is cheap.
 # (For every rough run, the cold hand-off's too, it raised the free-tilt cells' p99.)
 ROUGH_STALL_SPAN = 3
+# Pseudo-transient continuation (pseudo_transient): the first pseudo-time step, in
+# RING_STEP_LIMITS per unit of scaled ring residual, and its growth after a step that lowered
+# the residual; a step that raised it more than FAST_GROWTH times is retried with a quarter
+# of it, at most PTC_RETRIES times. It gives up after PTC_PATIENCE steps without a new lowest
+# residual, or after PTC_EVALUATIONS whole-bearing evaluations: of the flows that converged
+# at 200 um of play, 42 of 51 took fewer (a bound of 80 or 200 failed one or two more of the
+# 200 light loads).
+PTC_TAU = 1.0
+PTC_GROWTH = 2.0
+PTC_RETRIES = 8
+PTC_PATIENCE = 20
+PTC_EVALUATIONS = 120.0
 # Relative roller tolerance of an inexact ring trial: rollers are solved to this fraction of
 # the present ring residual, never tighter than needed.
 INEXACT_ROLLERS = 1e-4
@@ -403,6 +415,69 @@ def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOpti
                 status = SolveStatus.CONVERGED_STALLED
                 break
     return Attempt(delta, w, status, iteration, roller_its, err, ev, min(history))
+
+
+def pseudo_transient(rollers: RollerSolver, loads, free, delta, w, target, opts: SolverOptions,
+                     bounds) -> Attempt:
+    """
+    Pseudo-transient continuation of the ring, every roller balanced, finished by the fast path.
+
+    The ring moves as if overdamped (d delta / d tau = R_g), by implicit steps
+    (K_c - D / tau) d delta = -R_g with D the ring scale over RING_STEP_LIMITS: a short tau
+    follows the unbalanced load, a long one is Newton's step. Where a mode of the ring is
+    nearly without stiffness (a ring floating in its play on a few barely loaded rollers)
+    Newton's step along it overshoots however it is searched, while this flow slides the
+    ring along it. Every step is taken (no line search); tau grows after each that lowered
+    the residual (docs/solver.md). From the lowest residual reached, the fast path finishes.
+    Returns an :class:`Attempt` (its counts include the flow's).
+    """
+    cm = rollers.contact
+    g = rollers.geometry
+    sc = scales(rollers, loads, free)
+    damping = sc.ring / RING_STEP_LIMITS
+    unlimited = np.full(5, np.inf)
+    roller_its = 0
+
+    def balanced(delta_, w_):
+        nonlocal roller_its
+        w_, ev_, _, _, _, its = rollers.equilibrate(
+            cm.u(delta_), w_, sc.roller_tolerance, opts.max_roller_iterations, sc.load_floor,
+            lock_below=SMALL_ROLLER_LOAD * sc.f_ref)
+        roller_its += its
+        r_g_ = loads + cm.ring_force(ev_)
+        return delta_, w_, ev_, r_g_, max_abs(r_g_ * sc.inverse)
+
+    spent0 = cm.evaluations
+    state = balanced(delta, w)
+    best = state
+    tau = PTC_TAU
+    since = iteration = 0
+    while state[4] >= opts.tolerance and since < PTC_PATIENCE \
+            and cm.evaluations - spent0 < PTC_EVALUATIONS and not bounds.ended():
+        iteration += 1
+        delta, w, ev, r_g, err = state
+        load = ev.q_i + ev.q_o + ev.q_f
+        accepted = (rollers.error(ev) <= sc.roller_tolerance) | (load < sc.load_floor)
+        for _ in range(PTC_RETRIES):
+            step, d_w, du, _ = joint_step(rollers, ev, r_g, free, sc.ring, unlimited,
+                                          accepted=accepted, damping=damping / tau)
+            moved = delta + step
+            w_moved = settled_rollers(rollers, ev, cm.u(moved), w + clip_to_ring(
+                du, d_w, FAST_ROLLER_REACH, 0.5 * g.l_we))
+            state = balanced(moved, w_moved)
+            if state[4] < FAST_GROWTH * err:
+                break
+            tau *= 0.25
+        if state[4] < err:
+            tau *= PTC_GROWTH
+        if state[4] < best[4]:
+            best, since = state, 0
+        else:
+            since += 1
+    delta, w, ev, _, _ = best
+    out = fast_newton(rollers, loads, free, delta, w, target, opts, ev)
+    return out._replace(iterations=out.iterations + iteration,
+                        roller_iterations=out.roller_iterations + roller_its)
 
 
 def _l2(r_g, inverse) -> float:

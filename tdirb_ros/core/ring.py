@@ -192,7 +192,7 @@ def stiffless_dof(rollers: RollerSolver, ev, free) -> Optional[int]:
 
 
 def joint_step(rollers: RollerSolver, ev, r_g, free, scale, limits, fixed=None, accepted=None,
-               locked=None):
+               locked=None, damping=None):
     """
     Newton step of ring and rollers together by block elimination (S-14).
 
@@ -203,9 +203,12 @@ def joint_step(rollers: RollerSolver, ev, r_g, free, scale, limits, fixed=None, 
     tangent is singular. Rollers in ``accepted`` (n,) bool keep their residual (barely touching
     or frozen at the slicing limit: correcting it would move them far on their nearly singular
     A); they only follow the ring. Rollers in ``locked`` keep their tilt (their tangent is
-    condensed over the translations only).
+    condensed over the translations only). ``damping`` (5,): subtracted from the diagonal of
+    the condensed tangent (an implicit pseudo-time step, :func:`.newton.pseudo_transient`).
     """
     k_c, condensed_r, x = condense(rollers, ev, accepted, locked)
+    if damping is not None:
+        k_c = k_c - np.diag(damping)
     rhs = condensed_r - r_g
     extended = np.zeros(6)                                        # (d_delta, 1)
     extended[5] = 1.0
