@@ -59,16 +59,16 @@ def test_seeded_light_combined_loads_without_play():
     _check_sweep({}, light_cases(2 * CASES_PER_CELL))
 
 
-def test_a_lowering_gives_up_a_rough_run_that_stalls():
+def test_a_lowering_step_the_fast_path_cannot_take_flows_there():
     # 5.8 kN along y, 5.3 kN along z and a moment: four of the lowering's fast steps failed,
-    # and each rough run after them fell to ~2e-2 in two iterations and stalled for eight more
-    # (200-360 evaluations each) before the halved step converged in 6: 1 732 in all. Given up
-    # after three iterations without a tenth of progress (newton.ROUGH_STALL_SPAN): 1 331; the
-    # bound leaves room for the last digits and fails without.
+    # and each rough nested run after them fell to ~2e-2 in two iterations and stalled there
+    # (150-300 evaluations each) before the halved step converged: 1 331 in all (1 732 with
+    # the rough runs' ten iterations). With the pseudo-transient flow before the rough run,
+    # 134; twice that is allowed.
     model = BearingModel()
     r = model.solve(light_cases(200, SEED + 5)[39], options=SolverOptions(max_time_s=RUNAWAY_S))
     assert r.converged, r.status
-    assert r.evaluations <= 1500
+    assert r.evaluations <= 2 * 134
     assert outer_ring_imbalance(model, r) <= 1e-5
 
 

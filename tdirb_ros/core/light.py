@@ -36,7 +36,7 @@ import math
 from .attempts import in_steps
 from .folds import past_folds
 from .newton import fast_newton, nested_newton, PERSISTENT_FREEZE_BELOW, pseudo_transient, \
-    ROUGH_STALL_SPAN, STALL_BELOW
+    STALL_BELOW
 from .ring import cold_start, load_measure, scales
 
 # A load below this (N; the largest of |F| and |M| / r_C) is first solved at a heavier one and
@@ -187,8 +187,9 @@ def lowered_load(model, loads, free, prescribed, target, opts, bounds, log, brie
     the case is robust; from its solution the load goes down
     in steps of up to a decade (halved when one fails), each a warm fast solve with the
     friction mobilisation of its own load. Without play a step the fast path cannot take
-    gets, before it is halved, a rough nested run from the same start and the fast path from
-    where that ends (a full nested run there took seconds of roller work); a start already
+    gets, before it is halved, the pseudo-transient flow from the same start
+    (:func:`.newton.pseudo_transient`), then a rough nested run from that start and the fast
+    path from where it ends (a full nested run there took seconds of roller work); a start already
     within the rough tolerance gets a brief nested Newton instead. (With play those runs creep:
     measured 7 -> 27 failures in 40 light cases at 10 um.) ``brief``: the options of those
     brief nested runs; ``handoff``: the ring residual at which the start and the rough runs
@@ -228,8 +229,13 @@ def lowered_load(model, loads, free, prescribed, target, opts, bounds, log, brie
             if out.status.converged or model.geometry.clearance > 0.0:
                 return out
             log.count(out)
+            flow = pseudo_transient(model.rollers, loads * scale, free, prev.delta, prev.w,
+                                    target, opts, bounds)
+            if flow.status.converged:
+                return flow
+            log.count(flow)
             rough = model._rough(loads * scale, free, prev.delta, prev.w, brief, bounds,
-                                 handoff, ROUGH_STALL_SPAN)
+                                 handoff)
             if not rough.status.converged:      # (a nested run from here would creep)
                 return rough
             log.count(rough)

@@ -99,11 +99,6 @@ CRAWL_LOCK_BELOW = 3e-2
 # ring residual has not fallen by a tenth: the solver then tries a better-posed start instead.
 ROUGH_PATIENCE = 12
 ROUGH_PROGRESS = 0.9
-# A lowering's rough run (light.lowered_load) gives up sooner: when its last ROUGH_STALL_SPAN
-# iterations did not fall below ROUGH_PROGRESS of the best before them. Its failing line
-# searches cost ~40 evaluations an iteration, and the halved load step after it is cheap.
-# (For every rough run, the cold hand-off's too, it raised the free-tilt cells' p99.)
-ROUGH_STALL_SPAN = 3
 # Pseudo-transient continuation (pseudo_transient): the first pseudo-time step, in
 # RING_STEP_LIMITS per unit of scaled ring residual, and its growth after a step that lowered
 # the residual; a step that raised it more than FAST_GROWTH times is retried with a quarter
@@ -286,8 +281,7 @@ def continuation(rollers: RollerSolver, loads, target, free, delta, w, cache, op
 
 
 def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOptions, bounds,
-                  persist_freeze=0.0, rough=False, exact_rollers=False,
-                  stall_span=0) -> Attempt:
+                  persist_freeze=0.0, rough=False, exact_rollers=False) -> Attempt:
     """
     Outer Newton on the free ring DOFs with the condensed tangent, rollers balanced inside.
 
@@ -296,8 +290,6 @@ def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOpti
     tightening of the rollers (a start for the fast path, not a result). ``exact_rollers``:
     balance the rollers of every trial to their own tolerance, not INEXACT_ROLLERS of the
     ring residual (dearer trials, but without friction an energy free of their noise).
-    ``stall_span``: a rough run gives up when its last ``stall_span`` iterations did not fall
-    below ROUGH_PROGRESS of the best before them (0 = never).
     """
     cm = rollers.contact
     g = rollers.geometry
@@ -358,9 +350,7 @@ def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOpti
             w, ev, r_g, err, tight, held = ring_state(delta, w, 0.0)
             continue
         if iteration >= opts.max_iterations or (
-                rough and iteration >= ROUGH_PATIENCE and err > ROUGH_PROGRESS * history[0]) or (
-                rough and stall_span and len(history) > stall_span
-                and min(history[-stall_span:]) > ROUGH_PROGRESS * min(history[:-stall_span])):
+                rough and iteration >= ROUGH_PATIENCE and err > ROUGH_PROGRESS * history[0]):
             status = SolveStatus.MAX_ITERATIONS     # (a rough start that creeps: give up)
             if not rough and err < opts.stall_tolerance:
                 # Out of iterations below the stall tolerance: it stalled there, and the next

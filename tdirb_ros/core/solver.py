@@ -411,12 +411,12 @@ class BearingModel:
                             roller_iterations=out.roller_iterations
                             + rough.roller_iterations), False
 
-    def _rough(self, loads, free, delta, w, opts, bounds, handoff=COLD_HANDOFF, stall_span=0):
+    def _rough(self, loads, free, delta, w, opts, bounds, handoff=COLD_HANDOFF):
         """Nested Newton from ``(delta, w)`` to the ring residual ``handoff`` only."""
         return nested_newton(self.rollers, loads, free, delta, w, SolverOptions(
             max_iterations=opts.max_iterations, tolerance=handoff,
             stall_tolerance=handoff, max_roller_iterations=opts.max_roller_iterations),
-            bounds, PERSISTENT_FREEZE_BELOW, rough=True, stall_span=stall_span)
+            bounds, PERSISTENT_FREEZE_BELOW, rough=True)
 
     def ring_residual(self, delta_si: Sequence[float], loads_si: Sequence[float] = (0,) * 5,
                       start: Optional[SolveState] = None):
