@@ -195,6 +195,38 @@ def test_a_ring_floating_on_barely_loaded_rollers_flows_to_its_friction_held_sta
     _check_light_cases_with_play(FLOATING_RING_CASES, max_evaluations=2 * 296)
 
 
+# A combined light load at 200 um of play (6.8 N) that ended `frictionless` (2 188
+# evaluations): its frictionless twin's lowering stalled at a step the fast path could not
+# take; with the flow for such steps (with play, without friction) the twin's state is
+# reached and the friction taken from it (480).
+FRICTIONLESS_LOWERING_CASE = 186
+
+
+def test_a_frictionless_lowering_with_play_flows_past_a_step_the_fast_path_misses():
+    _check_light_cases_with_play((FRICTIONLESS_LOWERING_CASE,), max_evaluations=2 * 480,
+                                 config=BearingConfig().with_overrides(
+                                     {'raceway_clearance_m': 200e-6}))
+
+
+def test_a_light_load_on_the_frictionless_pair_with_play_flows_where_the_fast_path_fails():
+    # The TRB-pair preset (frictionless) at 50 um of play: the lowering's fast steps fail
+    # and were halved down to where they pass (591 evaluations); the flow takes them (158).
+    config = load_config('trb_pair_example', {'raceway_clearance_m': 50e-6})
+    _check_light_cases_with_play((18,), max_evaluations=2 * 158, config=config)
+
+
+def test_a_flow_that_ends_below_the_stall_tolerance_has_stalled():
+    # A 4.6 N load at 200 um of play whose flow from the frictionless state ends at 4.6e-6
+    # of F_ref (1 kN; the ring held by rollers of millinewtons), the fast path failing from
+    # there: `converged_stalled` (462 evaluations), as a nested Newton's stall; without,
+    # the later strategies ran to the bound.
+    model = BearingModel(BearingConfig().with_overrides({'raceway_clearance_m': 200e-6}))
+    r = model.solve(light_cases(41)[40], options=SolverOptions(max_time_s=RUNAWAY_S))
+    assert r.status is SolveStatus.CONVERGED_STALLED, r.status
+    assert r.evaluations <= 2 * 462
+    assert outer_ring_imbalance(model, r) <= 1e-5 + FLOATING_ROLLERS_N / 1e3
+
+
 @pytest.mark.parametrize('component', ['mx', 'my'])
 def test_a_light_moment_at_200_um_of_play_converges(component):
     # 1 N m about either tilt axis: the frictionless state floats on ~46 rollers, most under

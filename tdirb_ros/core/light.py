@@ -191,7 +191,10 @@ def lowered_load(model, loads, free, prescribed, target, opts, bounds, log, brie
     (:func:`.newton.pseudo_transient`), then a rough nested run from that start and the fast
     path from where it ends (a full nested run there took seconds of roller work); a start already
     within the rough tolerance gets a brief nested Newton instead. (With play those runs creep:
-    measured 7 -> 27 failures in 40 light cases at 10 um.) ``brief``: the options of those
+    measured 7 -> 27 failures in 40 light cases at 10 um.) With play and without friction
+    (the frictionless twin, frictionless presets) such a step gets the flow only; with play
+    and friction none of these (the flow there traded the rescues of the curve past the fold
+    for as many others). ``brief``: the options of those
     brief nested runs; ``handoff``: the ring residual at which the start and the rough runs
     hand over to the fast path. Returns (the attempt at the load itself or None, the attempt
     at the lowest load reached or None, and where the steps ended short, a function that
@@ -226,12 +229,13 @@ def lowered_load(model, loads, free, prescribed, target, opts, bounds, log, brie
         with own_friction(scale):
             out = fast_newton(model.rollers, loads * scale, free, prev.delta, prev.w,
                               target, opts)
-            if out.status.converged or model.geometry.clearance > 0.0:
+            play = model.geometry.clearance > 0.0
+            if out.status.converged or (play and model.geometry.mu > 0.0):
                 return out
             log.count(out)
             flow = pseudo_transient(model.rollers, loads * scale, free, prev.delta, prev.w,
                                     target, opts, bounds)
-            if flow.status.converged:
+            if flow.status.converged or play:
                 return flow
             log.count(flow)
             rough = model._rough(loads * scale, free, prev.delta, prev.w, brief, bounds,

@@ -464,8 +464,12 @@ def pseudo_transient(rollers: RollerSolver, loads, free, delta, w, target, opts:
             best, since = state, 0
         else:
             since += 1
-    delta, w, ev, _, _ = best
+    delta, w, ev, _, err = best
     out = fast_newton(rollers, loads, free, delta, w, target, opts, ev)
+    if not out.status.converged and err < opts.stall_tolerance:
+        # The flow ended below the stall tolerance and the fast path gets no further: it
+        # stalled there, as the nested Newton does (docs/model.md, Convergence).
+        out = Attempt(delta, w, SolveStatus.CONVERGED_STALLED, 0, 0, err, ev)
     return out._replace(iterations=out.iterations + iteration,
                         roller_iterations=out.roller_iterations + roller_its)
 
