@@ -13,21 +13,24 @@
 # limitations under the License.
 
 """
-The two Newton iterations on the ring (docs/solver.md).
+The iterations on the ring (docs/solver.md).
 
 * :func:`fast_newton` - ring and all rollers together, one evaluation per iteration, no roller
   sub-iterations: the path of a warm start (a message close to the last one).
 * :func:`nested_newton` - every ring trial first balances every roller (:mod:`.rollers`), then
   the ring's free DOFs move by Newton on the condensed tangent, with a trust region and an
   Armijo line search: slower, and robust from a cold start.
+* :func:`pseudo_transient` - every ring trial balances every roller too, and the ring flows
+  toward its equilibrium by implicit pseudo-time steps: for a ring with a mode almost
+  without stiffness (a light load floating in its play), where Newton's steps overshoot.
 
-Both return an :class:`~.ring.Attempt` and step with :func:`~.ring.joint_step`. Units:
+All three return an :class:`~.ring.Attempt` and step with :func:`~.ring.joint_step`. Units:
 N / mm / rad.
 """
 
 from __future__ import annotations
 
-from typing import Optional
+from typing import NamedTuple, Optional
 
 import numpy as np
 
@@ -407,6 +410,16 @@ def nested_newton(rollers: RollerSolver, loads, free, delta, w, opts: SolverOpti
     return Attempt(delta, w, status, iteration, roller_its, err, ev, min(history))
 
 
+class _FlowState(NamedTuple):
+    """A state of the pseudo-transient flow: ring, rollers, contacts, ring residual."""
+
+    delta: np.ndarray
+    w: np.ndarray
+    ev: Evaluation
+    r_g: np.ndarray
+    err: float              # max scaled ring residual
+
+
 def pseudo_transient(rollers: RollerSolver, loads, free, delta, w, target, opts: SolverOptions,
                      bounds) -> Attempt:
     """
@@ -418,8 +431,9 @@ def pseudo_transient(rollers: RollerSolver, loads, free, delta, w, target, opts:
     nearly without stiffness (a ring floating in its play on a few barely loaded rollers)
     Newton's step along it overshoots however it is searched, while this flow slides the
     ring along it. Every step is taken (no line search); tau grows after each that lowered
-    the residual (docs/solver.md). From the lowest residual reached, the fast path finishes.
-    Returns an :class:`Attempt` (its counts include the flow's).
+    the residual (docs/solver.md). From the lowest residual reached, the fast path finishes;
+    where it fails from below the stall tolerance, that state has stalled. Returns an
+    :class:`Attempt` (its counts include the flow's).
     """
     cm = rollers.contact
     g = rollers.geometry
@@ -428,48 +442,45 @@ def pseudo_transient(rollers: RollerSolver, loads, free, delta, w, target, opts:
     unlimited = np.full(5, np.inf)
     roller_its = 0
 
-    def balanced(delta_, w_):
+    def balanced(delta_, w_) -> _FlowState:
         nonlocal roller_its
         w_, ev_, _, _, _, its = rollers.equilibrate(
             cm.u(delta_), w_, sc.roller_tolerance, opts.max_roller_iterations, sc.load_floor,
             lock_below=SMALL_ROLLER_LOAD * sc.f_ref)
         roller_its += its
         r_g_ = loads + cm.ring_force(ev_)
-        return delta_, w_, ev_, r_g_, max_abs(r_g_ * sc.inverse)
+        return _FlowState(delta_, w_, ev_, r_g_, max_abs(r_g_ * sc.inverse))
 
     spent0 = cm.evaluations
-    state = balanced(delta, w)
-    best = state
+    state = best = balanced(delta, w)
     tau = PTC_TAU
     since = iteration = 0
-    while state[4] >= opts.tolerance and since < PTC_PATIENCE \
+    while state.err >= opts.tolerance and since < PTC_PATIENCE \
             and cm.evaluations - spent0 < PTC_EVALUATIONS and not bounds.ended():
         iteration += 1
-        delta, w, ev, r_g, err = state
-        load = ev.q_i + ev.q_o + ev.q_f
-        accepted = (rollers.error(ev) <= sc.roller_tolerance) | (load < sc.load_floor)
+        here = state
+        load = here.ev.q_i + here.ev.q_o + here.ev.q_f
+        accepted = (rollers.error(here.ev) <= sc.roller_tolerance) | (load < sc.load_floor)
         for _ in range(PTC_RETRIES):
-            step, d_w, du, _ = joint_step(rollers, ev, r_g, free, sc.ring, unlimited,
+            step, d_w, du, _ = joint_step(rollers, here.ev, here.r_g, free, sc.ring, unlimited,
                                           accepted=accepted, damping=damping / tau)
-            moved = delta + step
-            w_moved = settled_rollers(rollers, ev, cm.u(moved), w + clip_to_ring(
-                du, d_w, FAST_ROLLER_REACH, 0.5 * g.l_we))
-            state = balanced(moved, w_moved)
-            if state[4] < FAST_GROWTH * err:
+            moved = here.delta + step
+            state = balanced(moved, settled_rollers(rollers, here.ev, cm.u(moved), here.w
+                                                    + clip_to_ring(du, d_w, FAST_ROLLER_REACH,
+                                                                   0.5 * g.l_we)))
+            if state.err < FAST_GROWTH * here.err:
                 break
             tau *= 0.25
-        if state[4] < err:
+        if state.err < here.err:
             tau *= PTC_GROWTH
-        if state[4] < best[4]:
+        if state.err < best.err:
             best, since = state, 0
         else:
             since += 1
-    delta, w, ev, _, err = best
-    out = fast_newton(rollers, loads, free, delta, w, target, opts, ev)
-    if not out.status.converged and err < opts.stall_tolerance:
-        # The flow ended below the stall tolerance and the fast path gets no further: it
-        # stalled there, as the nested Newton does (docs/model.md, Convergence).
-        out = Attempt(delta, w, SolveStatus.CONVERGED_STALLED, 0, 0, err, ev)
+    out = fast_newton(rollers, loads, free, best.delta, best.w, target, opts, best.ev)
+    if not out.status.converged and best.err < opts.stall_tolerance:
+        # (as the nested Newton's stall: docs/model.md, Convergence)
+        out = Attempt(best.delta, best.w, SolveStatus.CONVERGED_STALLED, 0, 0, best.err, best.ev)
     return out._replace(iterations=out.iterations + iteration,
                         roller_iterations=out.roller_iterations + roller_its)
 
