@@ -35,11 +35,10 @@ import numpy as np
 from .attempts import Bounds
 from .linalg import max_abs
 from .loadcase import SolverOptions
-from .newton import (FAST_GROWTH, FAST_HALVINGS, fast_newton, FAST_ROLLER_REACH, nested_newton,
-                     RING_STEP_LIMITS, settled_rollers, SMALL_ROLLER_LOAD)
+from .newton import (accepted_rollers, balanced_ring, FAST_GROWTH, FAST_HALVINGS, fast_newton,
+                     followed_rollers, nested_newton, RING_STEP_LIMITS)
 from .results import SolveStatus
 from .ring import Attempt, condense, scales
-from .rollers import clip_to_ring
 
 # Step along the curve, in ring step limits (RING_STEP_LIMITS) and units of t together: the
 # first, the largest and the smallest before giving up.
@@ -207,13 +206,11 @@ def _ring(rollers, family, point, sc):
 
 def _balanced(rollers, family, point, sc, spent):
     """Balance every roller at the point's ring motion and parameter; returns the point."""
-    _, context = family(point.t)
+    loads, context = family(point.t)
     with context:
-        point.w, point.ev, _, _, _, its = rollers.equilibrate(
-            rollers.contact.u(point.delta), point.w, sc.roller_tolerance, ROLLER_ITERATIONS,
-            sc.load_floor, lock_below=SMALL_ROLLER_LOAD * sc.f_ref)
+        point.w, point.ev, point.r_g, point.err, its = balanced_ring(
+            rollers, loads, sc, point.delta, point.w, ROLLER_ITERATIONS)
     spent[1] += its
-    _ring(rollers, family, point, sc)
     return point
 
 
@@ -230,11 +227,10 @@ def _bordered(rollers, family, point, sc, idx):
         shifted = cm.evaluate(cm.rollers, cm.u(point.delta) - point.w, point.w, jacobian=False)
     b = (shifted.r - point.ev.r) / PARAMETER_STEP
     g_t = (loads + cm.ring_force(shifted) - point.r_g) / PARAMETER_STEP
-    load = point.ev.q_i + point.ev.q_o + point.ev.q_f
-    accepted = (rollers.error(point.ev) <= sc.roller_tolerance) | (load < sc.load_floor)
-    k_c, condensed_r, x = condense(rollers, point.ev, accepted)
+    k_c, condensed_r, x = condense(rollers, point.ev, accepted_rollers(rollers, point.ev, sc))
     # Every loaded roller answers the parameter, balanced or not (``accepted`` only keeps a
     # balanced roller's residual out of the right-hand side).
+    load = point.ev.q_i + point.ev.q_o + point.ev.q_f
     _, condensed_b, x_b = condense(rollers, SimpleNamespace(a=point.ev.a, p=point.ev.p, r=b),
                                    load < sc.load_floor)
     matrix = np.concatenate([k_c[np.ix_(idx, idx)], -(condensed_b - g_t)[idx, None]], axis=1)
@@ -255,10 +251,9 @@ def _predicted(rollers, point, rates, idx, move):
     step[idx] = move[:-1]
     step[5] = 1.0
     d_w = -(x @ step) - x_b * move[-1]
-    d_w = clip_to_ring(rollers.contact.u(step[:5]), d_w, FAST_ROLLER_REACH,
-                       0.5 * rollers.geometry.l_we)
     delta = point.delta + step[:5]
-    return delta, settled_rollers(rollers, point.ev, rollers.contact.u(delta), point.w + d_w)
+    return delta, followed_rollers(rollers, point.ev, delta, point.w,
+                                   rollers.contact.u(step[:5]), d_w)
 
 
 def _corrected(rollers, family, point, rates, idx, sc, tangent, scale, arc, opts, bounds, spent):

@@ -106,9 +106,8 @@ ROUGH_PROGRESS = 0.9
 # RING_STEP_LIMITS per unit of scaled ring residual, and its growth after a step that lowered
 # the residual; a step that raised it more than FAST_GROWTH times is retried with a quarter
 # of it, at most PTC_RETRIES times. It gives up after PTC_PATIENCE steps without a new lowest
-# residual, or after PTC_EVALUATIONS whole-bearing evaluations: of the flows that converged
-# at 200 um of play, 42 of 51 took fewer (a bound of 80 or 200 failed one or two more of the
-# 200 light loads).
+# residual, or after PTC_EVALUATIONS whole-bearing evaluations (the flows that converge
+# mostly take 20-110; BENCHMARKS.md history).
 PTC_TAU = 1.0
 PTC_GROWTH = 2.0
 PTC_RETRIES = 8
@@ -258,6 +257,37 @@ def settled_rollers(rollers: RollerSolver, ev, u, w):
     if unseated.size:
         w[unseated] = rollers.rib_seat(unseated, u[unseated], w[unseated], ev.q_o[unseated])
     return w
+
+
+def followed_rollers(rollers: RollerSolver, ev, delta, w, du, d_w):
+    """
+    Return the roller motions after a joint step of the ring to ``delta`` from the state ``ev``.
+
+    The roller predictor ``d_w`` is clipped to the reach of the ring's step ``du``
+    (FAST_ROLLER_REACH at least), then edge rollers settle (:func:`settled_rollers`).
+    """
+    d_w = clip_to_ring(du, d_w, FAST_ROLLER_REACH, 0.5 * rollers.geometry.l_we)
+    return settled_rollers(rollers, ev, rollers.contact.u(delta), w + d_w)
+
+
+def balanced_ring(rollers: RollerSolver, loads, sc, delta, w, max_iterations):
+    """
+    Balance every roller at the ring motion ``delta`` (from ``w``) to its own tolerance.
+
+    Stuck light rollers get their tilt held (``lock_below`` SMALL_ROLLER_LOAD x F_ref).
+    Returns (w, ev, the ring residual R_g, its scaled max, the roller iterations).
+    """
+    w, ev, _, _, _, its = rollers.equilibrate(
+        rollers.contact.u(delta), w, sc.roller_tolerance, max_iterations, sc.load_floor,
+        lock_below=SMALL_ROLLER_LOAD * sc.f_ref)
+    r_g = loads + rollers.contact.ring_force(ev)
+    return w, ev, r_g, max_abs(r_g * sc.inverse), its
+
+
+def accepted_rollers(rollers: RollerSolver, ev, sc):
+    """Return the rollers whose residual a ring step leaves be: balanced or below the floor."""
+    load = ev.q_i + ev.q_o + ev.q_f
+    return (rollers.error(ev) <= sc.roller_tolerance) | (load < sc.load_floor)
 
 
 def continuation(rollers: RollerSolver, loads, target, free, delta, w, cache, opts,
@@ -436,7 +466,6 @@ def pseudo_transient(rollers: RollerSolver, loads, free, delta, w, target, opts:
     :class:`Attempt` (its counts include the flow's).
     """
     cm = rollers.contact
-    g = rollers.geometry
     sc = scales(rollers, loads, free)
     damping = sc.ring / RING_STEP_LIMITS
     unlimited = np.full(5, np.inf)
@@ -444,12 +473,10 @@ def pseudo_transient(rollers: RollerSolver, loads, free, delta, w, target, opts:
 
     def balanced(delta_, w_) -> _FlowState:
         nonlocal roller_its
-        w_, ev_, _, _, _, its = rollers.equilibrate(
-            cm.u(delta_), w_, sc.roller_tolerance, opts.max_roller_iterations, sc.load_floor,
-            lock_below=SMALL_ROLLER_LOAD * sc.f_ref)
+        w_, ev_, r_g_, err_, its = balanced_ring(rollers, loads, sc, delta_, w_,
+                                                 opts.max_roller_iterations)
         roller_its += its
-        r_g_ = loads + cm.ring_force(ev_)
-        return _FlowState(delta_, w_, ev_, r_g_, max_abs(r_g_ * sc.inverse))
+        return _FlowState(delta_, w_, ev_, r_g_, err_)
 
     spent0 = cm.evaluations
     state = best = balanced(delta, w)
@@ -459,15 +486,12 @@ def pseudo_transient(rollers: RollerSolver, loads, free, delta, w, target, opts:
             and cm.evaluations - spent0 < PTC_EVALUATIONS and not bounds.ended():
         iteration += 1
         here = state
-        load = here.ev.q_i + here.ev.q_o + here.ev.q_f
-        accepted = (rollers.error(here.ev) <= sc.roller_tolerance) | (load < sc.load_floor)
+        accepted = accepted_rollers(rollers, here.ev, sc)
         for _ in range(PTC_RETRIES):
             step, d_w, du, _ = joint_step(rollers, here.ev, here.r_g, free, sc.ring, unlimited,
                                           accepted=accepted, damping=damping / tau)
             moved = here.delta + step
-            state = balanced(moved, settled_rollers(rollers, here.ev, cm.u(moved), here.w
-                                                    + clip_to_ring(du, d_w, FAST_ROLLER_REACH,
-                                                                   0.5 * g.l_we)))
+            state = balanced(moved, followed_rollers(rollers, here.ev, moved, here.w, du, d_w))
             if state.err < FAST_GROWTH * here.err:
                 break
             tau *= 0.25
