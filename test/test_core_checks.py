@@ -27,7 +27,8 @@ from scipy.optimize import linprog
 
 from tdirb_ros.core import BearingConfig, BearingModel, load_config, LoadCase
 from tdirb_ros.core.contact import hertz_pressure
-from tdirb_ros.core.ring import load_measure
+from tdirb_ros.core.linalg import most_along
+from tdirb_ros.core.ring import load_measure, rigid_stop
 from tdirb_ros.core.units import DISPLACEMENT_TO_INTERNAL, LOAD_TO_INTERNAL
 
 # A rib this stiff deflects < 1e-8 mm under the loads below: "rigid" to 1e-7 of the ring motion.
@@ -330,3 +331,47 @@ def test_c11_light_loads_with_play_reach_the_rigid_limit(case):
     per_newton = load_measure(loads * LOAD_TO_INTERNAL, model.geometry.r_c)   # N
     more = (float(loads @ r.displacement) - _most_work(model, case)) / per_newton
     assert 0.0 <= more <= (1e-6 if case.free[3:].any() else 0.2e-6)
+
+
+def test_the_small_linear_program_matches_highs():
+    # The rigid stop's program (linalg.most_along) against HiGHS on random programs of its
+    # shape (5 variables, many rows, x = 0 feasible), bounded and not. HiGHS ends within its
+    # feasibility tolerance of 1e-7: the optima agree to 1e-6 of the objective.
+    rng = np.random.default_rng(7)
+    for k in range(40):
+        a = rng.normal(size=(400, 5))
+        if k % 4 == 0:
+            a = a[a[:, 0] < 0.0]                # nothing holds +x: unbounded along it
+        h = rng.uniform(0.0, 1.0, a.shape[0])
+        h[:10] = 0.0                            # a degenerate start: x = 0 on ten rows
+        c = rng.normal(size=5)
+        c[0] = abs(c[0])
+        found = most_along(a, h, c)
+        reference = linprog(-c, A_ub=a, b_ub=h, bounds=[(None, None)] * 5, method='highs')
+        if reference.status == 3:
+            assert found is None, k
+            continue
+        assert reference.status == 0 and found is not None, k
+        x, lam = found
+        assert c @ x == pytest.approx(-reference.fun, rel=1e-6), k
+        assert (a @ x <= h + 1e-9).all() and (lam >= 0.0).all()
+        np.testing.assert_allclose(a.T @ lam, c, atol=1e-9 * np.abs(c).max())
+
+
+@pytest.mark.parametrize('case', RIGID_LIMIT_CASES, ids=range(len(RIGID_LIMIT_CASES)))
+def test_the_rigid_stop_is_the_most_work_the_play_allows(case):
+    # ring.rigid_stop, the start of a frictionless light load with play: its vertex does the
+    # work of C11's program (HiGHS), and its elastic push goes into contact, short of the
+    # solution (the push spreads each roller's load over its whole length: C11's elastic part,
+    # per newton at most 1 um, is an upper bound of what it adds).
+    model = _model(raceway_clearance_m=100e-6, friction_coefficient=0.0)
+    loads = np.array(case.loads) * LOAD_TO_INTERNAL
+    prescribed = np.array([0.0 if p is None else p for p in case.prescribed]) \
+        * DISPLACEMENT_TO_INTERNAL
+    delta = rigid_stop(model.rollers, loads, case.free, prescribed)
+    work = float(np.array(case.loads) @ (delta / DISPLACEMENT_TO_INTERNAL))
+    per_newton = load_measure(loads, model.geometry.r_c)
+    more = (work - _most_work(model, case)) / per_newton
+    assert 0.0 < more <= 1e-6
+    solved = model.solve(case)
+    assert work <= float(np.array(case.loads) @ solved.displacement)

@@ -24,7 +24,7 @@ import pytest
 
 from tdirb_ros.core import BearingConfig, BearingModel, load_config, LoadCase, SolverOptions, \
     SolveStatus
-from tdirb_ros.core import folds, light, newton, ring
+from tdirb_ros.core import folds, light, newton, ring, solver
 from tdirb_ros.core.attempts import AttemptLog, Bounds, in_steps
 from tdirb_ros.core.units import LOAD_TO_INTERNAL
 from tools.robustness import CELLS, light_cases, ONE_ROW_CELLS, outer_ring_imbalance, \
@@ -34,6 +34,19 @@ CASES_PER_CELL = 12
 # The worst cold solve of a sweep, in whole-bearing evaluations (machine-free), for every cell,
 # play included (the bench's 200-case cells: at most 297).
 MAX_EVALUATIONS = 300
+
+
+@pytest.fixture
+def earlier_strategies(monkeypatch):
+    """
+    Without the rigid stop (frictionless light loads with play) and the friction raise's detour.
+
+    The tests of the later strategies were measured on cases that reached them before those
+    two came first, and each takes some of those cases elsewhere; switched off here, the
+    cases reach their strategy as before (it runs where the two fail).
+    """
+    monkeypatch.setattr(solver, 'from_rigid_stop', lambda *args: None)
+    monkeypatch.setattr(light, 'DETOUR_SHARE', 0.0)
 
 
 @pytest.mark.parametrize('prescribed', [False, True], ids=['free', 'prescribed'])
@@ -126,6 +139,7 @@ def test_light_loads_with_play_converge_from_a_heavier_load(loads, play):
 FOLDED_LIGHT_CASES = (18, 27, 24)
 
 
+@pytest.mark.usefixtures('earlier_strategies')
 def test_light_loads_with_play_past_a_fold_solved_by_raising_the_friction():
     # Twice the most measured while the lowering's failed steps came first (748).
     _check_light_cases_with_play(FOLDED_LIGHT_CASES, max_evaluations=1700)
@@ -137,6 +151,7 @@ def test_light_loads_with_play_past_a_fold_solved_by_raising_the_friction():
 PAST_A_FOLD_CASES = (48, 5)
 
 
+@pytest.mark.usefixtures('earlier_strategies')
 def test_light_loads_with_play_whose_friction_raise_folds_go_past_the_fold():
     _check_light_cases_with_play(PAST_A_FOLD_CASES, max_evaluations=2 * 1700)
 
@@ -149,6 +164,7 @@ def test_light_loads_with_play_whose_friction_raise_folds_go_past_the_fold():
 KINKED_CURVE_CASES = (113, 168)
 
 
+@pytest.mark.usefixtures('earlier_strategies')
 def test_a_continuation_stuck_at_a_kink_of_its_curve_jumps_past_it():
     _check_light_cases_with_play(KINKED_CURVE_CASES, max_evaluations=2000)
 
@@ -160,11 +176,13 @@ def test_a_continuation_stuck_at_a_kink_of_its_curve_jumps_past_it():
 CROSSING_CORRECTOR_CASE = (SEED + 1, 13)
 
 
+@pytest.mark.usefixtures('earlier_strategies')
 def test_a_corrector_that_crosses_the_end_of_the_raise_finishes_there():
     seed, index = CROSSING_CORRECTOR_CASE
     _check_light_cases_with_play((index,), max_evaluations=2 * 541, seed=seed)
 
 
+@pytest.mark.usefixtures('earlier_strategies')
 def test_a_continuation_that_ends_near_the_full_friction_gets_a_brief_nested_newton():
     # A combined light load at 200 um of play whose continuation gets within 1e-2 decades of
     # the full friction, the fast path failing from every point: a nested Newton of at most
@@ -174,6 +192,7 @@ def test_a_continuation_that_ends_near_the_full_friction_gets_a_brief_nested_new
                                  .with_overrides({'raceway_clearance_m': 200e-6}))
 
 
+@pytest.mark.usefixtures('earlier_strategies')
 def test_a_raise_whose_first_step_fails_is_begun_again_by_the_nested_newton():
     # An 18 N combined load at 10 um of play: the fast path from the frictionless state,
     # friction at 1e-3 of its own, stalls at 8e-5 and the lowering ends short; with that first
@@ -191,6 +210,7 @@ def test_a_raise_whose_first_step_fails_is_begun_again_by_the_nested_newton():
 FLOATING_RING_CASES = (52, 106)
 
 
+@pytest.mark.usefixtures('earlier_strategies')
 def test_a_ring_floating_on_barely_loaded_rollers_flows_to_its_friction_held_state():
     _check_light_cases_with_play(FLOATING_RING_CASES, max_evaluations=2 * 296)
 
@@ -202,12 +222,14 @@ def test_a_ring_floating_on_barely_loaded_rollers_flows_to_its_friction_held_sta
 FRICTIONLESS_LOWERING_CASE = 186
 
 
+@pytest.mark.usefixtures('earlier_strategies')
 def test_a_frictionless_lowering_with_play_flows_past_a_step_the_fast_path_misses():
     _check_light_cases_with_play((FRICTIONLESS_LOWERING_CASE,), max_evaluations=2 * 480,
                                  config=BearingConfig().with_overrides(
                                      {'raceway_clearance_m': 200e-6}))
 
 
+@pytest.mark.usefixtures('earlier_strategies')
 def test_a_light_load_on_the_frictionless_pair_with_play_flows_where_the_fast_path_fails():
     # The TRB-pair preset (frictionless) at 50 um of play: the lowering's fast steps fail
     # and were halved down to where they pass (591 evaluations); the flow takes them (158).
@@ -215,6 +237,7 @@ def test_a_light_load_on_the_frictionless_pair_with_play_flows_where_the_fast_pa
     _check_light_cases_with_play((18,), max_evaluations=2 * 158, config=config)
 
 
+@pytest.mark.usefixtures('earlier_strategies')
 def test_a_flow_that_ends_below_the_stall_tolerance_has_stalled():
     # A 4.6 N load at 200 um of play whose flow from the frictionless state ends at 4.6e-6
     # of F_ref (1 kN; the ring held by rollers of millinewtons), the fast path failing from
@@ -227,16 +250,74 @@ def test_a_flow_that_ends_below_the_stall_tolerance_has_stalled():
     assert outer_ring_imbalance(model, r) <= 1e-5 + FLOATING_ROLLERS_N / 1e3
 
 
+@pytest.mark.parametrize('play, most', [(100e-6, 609), (200e-6, 773)], ids=['100um', '200um'])
+def test_frictionless_light_loads_with_play_start_at_their_rigid_stop(play, most, monkeypatch):
+    # 20 seeded light loads without friction, from the rigid stop in their play: every one
+    # within the sweeps' bound, in all 609 and 773 evaluations (medians 27 and 28); from the
+    # heavier start lowered, 2 066 and 3 298 (medians 100 and 123).
+    model = BearingModel(BearingConfig().with_overrides(
+        {'raceway_clearance_m': play, 'friction_coefficient': 0.0}))
+
+    def work():
+        results = [model.solve(case, options=SolverOptions(max_time_s=RUNAWAY_S))
+                   for case in light_cases(20)]
+        assert all(r.converged for r in results)
+        return [r.evaluations for r in results]
+
+    with_stop = work()
+    assert max(with_stop) <= MAX_EVALUATIONS and sum(with_stop) <= 2 * most
+    monkeypatch.setattr(solver, 'from_rigid_stop', lambda *args: None)
+    assert sum(with_stop) <= 0.5 * sum(work())
+
+
+# Light loads whose friction raise ended `frictionless` (2 832 and 1 944 evaluations) and which
+# converge with its detour (457 and 666).
+DETOURED_CASES = ((100e-6, 50, 457), (200e-6, 199, 666))
+
+
+@pytest.mark.parametrize('play, index, evaluations', DETOURED_CASES)
+def test_a_friction_raise_on_its_detour_converges(play, index, evaluations):
+    _check_light_cases_with_play((index,), max_evaluations=2 * evaluations,
+                                 config=BearingConfig().with_overrides(
+                                     {'raceway_clearance_m': play}))
+
+
+def test_the_friction_raise_detours_between_its_ends_only(paper_model):
+    # At both ends of the raise the loads are the case's, to the bit; halfway they are off by
+    # the detour.
+    loads = np.array([300.0, -40.0, 120.0, 5e3, -2e3])
+    family = light.raise_family(paper_model, loads, 500.0)
+    total = light.FRICTION_RAISE_DECADES
+    assert np.array_equal(family(0.0)[0], loads) and np.array_equal(family(total)[0], loads)
+    ring_scale = ring.scales(paper_model.rollers, loads, np.ones(5, dtype=bool)).ring
+    np.testing.assert_allclose(family(0.5 * total)[0] - loads,
+                               light.DETOUR_SHARE * ring_scale * light.DETOUR_DIRECTION,
+                               rtol=1e-12)
+
+
 @pytest.mark.parametrize('component', ['mx', 'my'])
 def test_a_light_moment_at_200_um_of_play_converges(component):
     # 1 N m about either tilt axis: the frictionless state floats on ~46 rollers, most under
-    # 1e-4 N. From the 10 kN start Mx took 1 039 evaluations and My ended `frictionless`
-    # (1 424); from the heavier start with play (light.start_load) 99 and 97.
+    # 1e-4 N. From its rigid stop the flow ends stalled below the stall tolerance (137 and 138
+    # evaluations), and the friction is taken from there: converged_stalled, 274 and 293.
+    _check_light_moment(component, 2 * 293)
+
+
+@pytest.mark.parametrize('component', ['mx', 'my'])
+@pytest.mark.usefixtures('earlier_strategies')
+def test_a_light_moment_at_200_um_of_play_converges_from_the_heavier_start(component):
+    # The same where the rigid stop does not settle it: from the 10 kN start Mx took 1 039
+    # evaluations and My ended `frictionless` (1 424); from the heavier start with play
+    # (light.start_load) 99 and 97.
+    _check_light_moment(component, 2 * 99)
+
+
+def _check_light_moment(component, max_evaluations):
     model = BearingModel(BearingConfig().with_overrides({'raceway_clearance_m': 200e-6}))
     r = model.solve(LoadCase.from_components(**{component: 1.0}),
                     options=SolverOptions(max_time_s=RUNAWAY_S))
     assert r.converged, r.status
-    assert r.evaluations <= 2 * 99
+    assert r.evaluations <= max_evaluations
     assert outer_ring_imbalance(model, r) <= 1e-5 + FLOATING_ROLLERS_N / 1e3
 
 
@@ -251,6 +332,7 @@ def _pair_with_play():
     return load_config('trb_pair_example', {'raceway_clearance_m': 50e-6})
 
 
+@pytest.mark.usefixtures('earlier_strategies')
 def test_a_nested_newton_stalled_above_the_stall_tolerance_goes_on():
     # A frictionless light load at 200 um of play whose nested Newton's residual stops falling
     # for a while above the stall tolerance, then converges (586 evaluations). Stopped there
@@ -277,6 +359,7 @@ def test_a_fast_path_stalled_on_a_crawling_roller_searches_its_tilt(seed, index,
     _solve_light_cases((index,), 2 * evaluations, BearingConfig(), SEED + seed)
 
 
+@pytest.mark.usefixtures('earlier_strategies')
 def test_frictionless_light_loads_with_play_descend_the_energy():
     _check_light_cases_with_play(FRICTIONLESS_PLAY_CASES, max_evaluations=2 * 392,
                                  config=_pair_with_play())
@@ -428,6 +511,7 @@ def test_a_continuation_past_folds_keeps_its_corrector_in_reach():
 FRICTIONLESS_FALLBACK_CASES = (35, 38)
 
 
+@pytest.mark.usefixtures('earlier_strategies')
 def test_light_loads_with_play_out_of_the_frictions_reach_end_at_once():
     _check_converged_or_frictionless(FRICTIONLESS_FALLBACK_CASES, max_evaluations=2 * 3192)
 
@@ -443,6 +527,7 @@ def _check_converged_or_frictionless(indices, max_evaluations):
             _check_frictionless_state(plain, cases[i], r, options)
 
 
+@pytest.mark.usefixtures('earlier_strategies')
 def test_a_friction_raise_that_ends_short_returns_the_frictionless_state(monkeypatch):
     # The raise made to end short by construction: in whole decades only, and its
     # continuation past the folds ending where it starts.
@@ -477,6 +562,7 @@ def _check_frictionless_state(plain, case, r, options):
     assert outer_ring_imbalance(plain, r) <= 1e-5 + FLOATING_ROLLERS_N / f_ref
 
 
+@pytest.mark.usefixtures('earlier_strategies')
 def test_a_lowering_that_ends_at_a_fold_goes_on_past_it():
     # (286, 408, 116) N at 100 um of play: the raise ends at a fold at 1.98 of its 3 decades
     # and its curve past it heads back, and the lowering ends at a fold 0.7 decades above the

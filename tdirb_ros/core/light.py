@@ -33,11 +33,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .attempts import in_steps
 from .folds import past_folds
 from .newton import fast_newton, nested_newton, PERSISTENT_FREEZE_BELOW, pseudo_transient, \
     STALL_BELOW
-from .ring import cold_start, load_measure, scales
+from .ring import cold_start, load_measure, rigid_stop, scales
 
 # A load below this (N; the largest of |F| and |M| / r_C) is first solved at a heavier one and
 # then lowered: from cold, light loads creep (BENCHMARKS.md).
@@ -61,6 +63,13 @@ MIN_DECADE_STEP = 1.0 / 256.0
 # above its own (each roller's friction then under 3 mu Q / (10^3 Q_m) of its load: barely
 # off the frictionless state it starts from).
 FRICTION_RAISE_DECADES = 3.0
+# On its way the raise's load is off the case's by this share of F_ref (F_ref r_C for the
+# moments) along this direction (any not special to the bearing): a path through loads of its
+# own passes the points where branches of the raise cross (a bordered matrix with two null
+# directions, where the continuation stops), as a perturbed homotopy does (Chow,
+# Mallet-Paret & Yorke, 1978). Small: it need only make the path generic.
+DETOUR_SHARE = 1.4e-4
+DETOUR_DIRECTION = np.array([0.146, -0.153, 0.744, 0.122, -0.622])
 
 
 def start_load(geometry) -> float:
@@ -70,6 +79,23 @@ def start_load(geometry) -> float:
     roller = geometry.c_slice * geometry.dl * geometry.n_slices \
         * PLAY_START_APPROACH_MM ** (10.0 / 9.0)                  # q = c dl d^(10/9), Eq. (12)
     return max(LIGHT_LOAD, geometry.n_total / STRIBECK_SHARE * roller)
+
+
+def from_rigid_stop(model, loads, free, prescribed, target, opts, bounds, log):
+    """
+    Solve a light load with play and without friction from where a rigid bearing would rest.
+
+    Without friction such a load puts the ring at the rigid stop of its play plus the elastic
+    approach (check C11). :func:`.ring.rigid_stop` finds that stop by a linear program, and the
+    pseudo-transient flow takes the ring on to its elastic equilibrium (Newton's steps there
+    overshoot along the modes of a ring held by a few barely loaded rollers). Returns the
+    attempt (in ``log``), or None where the program has no optimum.
+    """
+    delta = rigid_stop(model.rollers, loads, free, prescribed)
+    if delta is None:
+        return None
+    w = model.rollers.rest_pose(model.contact.u(delta))
+    return log.add(pseudo_transient(model.rollers, loads, free, delta, w, target, opts, bounds))
 
 
 def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log):
@@ -170,11 +196,18 @@ def raise_family(model, loads, q_m):
     Return the raise's family: t -> (loads, the friction raised by t decades).
 
     At t = 0 the mobilisation load is FRICTION_RAISE_DECADES above ``q_m``; at t =
-    FRICTION_RAISE_DECADES it is the case's own.
+    FRICTION_RAISE_DECADES it is the case's own. On the way, not at either end, the loads
+    are off the case's by up to DETOUR_SHARE of the ring scale along DETOUR_DIRECTION, most
+    halfway.
     """
+    total = FRICTION_RAISE_DECADES
+    sc = scales(model.rollers, loads, np.ones(5, dtype=bool))
+    detour = DETOUR_SHARE * sc.ring * DETOUR_DIRECTION
+
     def family(t):
-        return loads, model.contact.mobilised_friction(
-            q_m * 10.0 ** (FRICTION_RAISE_DECADES - t))
+        bulge = 4.0 * t * (total - t) / (total * total)     # 0 at both ends, exactly
+        return loads + bulge * detour, model.contact.mobilised_friction(
+            q_m * 10.0 ** (total - t))
     return family
 
 

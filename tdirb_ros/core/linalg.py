@@ -12,13 +12,20 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Small dense linear algebra batched over rollers: stacks of 3x3 systems, short max-norms."""
+"""Small dense linear algebra: stacks of 3x3 systems, short max-norms, a small linear program."""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
+
+# The linear program's pivots (a few per variable are usual).
+LP_PIVOTS = 200
+# Degenerate pivots in a row after which the pricing turns to Bland's rule (no cycles).
+LP_STALL = 10
+# Relative zero of the linear program (pivots, reduced costs, ties).
+LP_ZERO = 1e-12
 
 
 def _adjugate_index():
@@ -90,3 +97,54 @@ def max_abs(v) -> float:
     """Largest |v_i| of a short vector (the 5 ring DOFs), NaN if any is; no numpy overhead."""
     values = [abs(x) for x in v.tolist()]
     return max(values) if sum(values) == sum(values) else math.nan     # NaN != NaN
+
+
+def most_along(a, h, c, max_pivots: int = LP_PIVOTS):
+    """
+    Maximise c.x subject to a x <= h, for few variables x and many rows: (x, multipliers).
+
+    Solved as its dual, min h.lam subject to a^T lam = c, lam >= 0, by the revised simplex
+    method: its basis is as small as x (Dantzig's pricing; Bland's after LP_STALL degenerate
+    pivots in a row, which cannot cycle). The optimum's multipliers lam (one per row, >= 0)
+    satisfy c = a^T lam, and x is the dual of that basis. Returns None where the objective has
+    no finite maximum (an x direction no row holds) or the pivots run out.
+    """
+    m, n = a.shape
+    sign = np.where(c < 0.0, -1.0, 1.0)
+    columns = np.concatenate([(a * sign).T, np.eye(n)], axis=1)     # rows flipped to c >= 0
+    rhs = np.abs(c)
+    basis = list(range(m, m + n))                                   # the artificial columns
+    zero = LP_ZERO * max(float(np.abs(h).max()), 1.0)
+    for phase_cost in (np.concatenate([np.zeros(m), np.ones(n)]),
+                       np.concatenate([h, np.full(n, np.inf)])):
+        stall = 0
+        for _ in range(max_pivots):
+            b_inv = np.linalg.inv(columns[:, basis])
+            values = b_inv @ rhs
+            cost = np.where(np.isinf(phase_cost[basis]), 0.0, phase_cost[basis])
+            y = b_inv.T @ cost
+            reduced = phase_cost - columns.T @ y
+            reduced[basis] = 0.0
+            candidates = np.flatnonzero(reduced < -zero)
+            if candidates.size == 0:
+                break
+            enter = int(candidates[0] if stall >= LP_STALL
+                        else candidates[np.argmin(reduced[candidates])])
+            direction = b_inv @ columns[:, enter]
+            rows = np.flatnonzero(direction > LP_ZERO)
+            if rows.size == 0:
+                return None                 # the dual unbounded: no x satisfies every row
+            ratios = values[rows] / direction[rows]
+            ties = rows[ratios <= ratios.min() + LP_ZERO]
+            leave = int(min(ties, key=lambda i: basis[i]))
+            stall = stall + 1 if ratios.min() <= LP_ZERO else 0
+            basis[leave] = enter
+        else:
+            return None
+        if phase_cost[m] == 1.0 and values @ cost > zero * n:
+            return None                     # c is no positive sum of rows: unbounded
+    lam = np.zeros(m + n)
+    lam[basis] = np.maximum(values, 0.0)
+    if max(basis) >= m and lam[m:].max() > LP_ZERO * rhs.max():
+        return None
+    return sign * y, lam[:m]

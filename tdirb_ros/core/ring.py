@@ -32,7 +32,7 @@ from typing import NamedTuple, Optional
 import numpy as np
 
 from .contact import Evaluation
-from .linalg import inverse_batched
+from .linalg import inverse_batched, most_along
 from .results import SolveStatus
 from .rollers import RollerSolver
 
@@ -149,6 +149,50 @@ def close_play(rollers: RollerSolver, delta, direction):
         t_a, m_a, t_b = t_b, m_b, t_b + (target - m_b) * (t_b - t_a) / (m_b - m_a)
         m_b, trial, w = deepest(t_b)
     return trial, w
+
+
+def rigid_stop(rollers: RollerSolver, loads, free, prescribed) -> Optional[np.ndarray]:
+    """
+    Return where a rigid bearing under ``loads`` comes to rest in its play, pushed elastic.
+
+    With every roller in its rest pose (midway between its raceways, both approaches of a
+    slice equal) the slice approaches are affine in the ring motion, so the motions that keep
+    every slice clear form a polytope and a rigid ring goes to its vertex of the most work
+    F.delta: a linear program (:func:`.linalg.most_along`; None where it has no optimum, e.g.
+    a free DOF that nothing holds). Its multipliers give the rigid roller loads; the ring is
+    then pushed into the touching slices by the elastic approach each roller needs (Eq. (12)
+    inverted; least squares). Returns delta (5,), the prescribed DOFs at ``prescribed``.
+    """
+    cm, g = rollers.contact, rollers.geometry
+    idx = np.flatnonzero(free)
+    unit = np.where(np.arange(5) < 3, 1.0, 1.0 / g.r_c)[idx]      # 1 mm at the contact radius
+
+    def approaches(delta):              # the inner (= outer) approach of every slice
+        u = cm.u(delta)
+        w = rollers.rest_pose(u)
+        return cm.approaches(cm.rollers, u - w, w)[0][:, 0, :].reshape(-1)
+
+    base = np.where(free, 0.0, prescribed)
+    b = approaches(base)
+    a = np.stack([approaches(base + unit[k] * np.eye(5)[i]) - b for k, i in enumerate(idx)],
+                 axis=1)
+    found = most_along(a, -b, loads[idx] * unit)
+    if found is None:
+        return None
+    x, lam = found
+    # Each row is half a slice's closure n.delta (the roller midway), so F = sum lambda n / 2:
+    # a roller's load is half its rows' multipliers. Each raceway needs about the approach of
+    # that load spread over the whole length (the crown only makes it deeper: the push falls
+    # short, not past).
+    lam = lam.reshape(g.n_total, -1)
+    need = np.repeat(((0.5 * lam.sum(axis=1) / (g.n_slices * cm.cdl)) ** 0.9)[:, None],
+                     lam.shape[1], axis=1).reshape(-1)
+    touching = lam.reshape(-1) > 0.0
+    delta = base.copy()
+    delta[idx] += x * unit
+    if touching.any():
+        delta[idx] += np.linalg.lstsq(a[touching], need[touching], rcond=None)[0] * unit
+    return delta
 
 
 def condense(rollers: RollerSolver, ev, accepted=None, locked=None):

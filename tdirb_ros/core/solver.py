@@ -47,7 +47,8 @@ from .bearing_types import case_problem, implied_case
 from .config import BearingConfig
 from .contact import ContactModel
 from .geometry import build_geometry
-from .light import friction_raised, friction_raised_again, LIGHT_LOAD, lowered_load
+from .light import friction_raised, friction_raised_again, from_rigid_stop, LIGHT_LOAD, \
+    lowered_load
 from .linalg import solve_batched
 from .loadcase import InputError, LoadCase, SolverOptions
 from .newton import (continuation, fast_newton, FAST_ROLLER_REACH, nested_newton,
@@ -187,7 +188,13 @@ class BearingModel:
         first_failed = False            # the raise failed at its first step
         lowest = None                   # the lowering's attempt at the lowest load it reached
         onward = None                   # the lowering continued past its fold, where it folded
-        if light and self.geometry.clearance > 0.0 and q_m > 0.0:
+        if light and self.geometry.clearance > 0.0 and self.geometry.mu == 0.0 \
+                and not self._may_lack_stiffness():
+            # 2. A light load with play and without friction: from the rigid stop in its play
+            # (not where a free DOF may have no stiffness: that stop would hold it by a
+            # roller of almost no load, and the strategies below say so).
+            out = from_rigid_stop(self, loads, free, prescribed, delta, opts, bounds, log)
+        if light and self.geometry.clearance > 0.0 and q_m > 0.0 and not settled():
             # 2. A light load with play and friction: its friction-held states lie on
             # branches that fold. Solved without raceway friction, then with it raised.
             raised, plain, first_failed = friction_raised(self, case, loads, free, delta, q_m,
@@ -283,10 +290,9 @@ class BearingModel:
                                            log)
         if not out.status.converged:
             out = log.best(out.status) or out
-        elif (self.geometry.n_rows == 1 or self.config.bearing_type == 'crb') \
+        elif self._may_lack_stiffness() \
                 and stiffless_dof(self.rollers, out.evaluation, free) is not None:
-            # One row, or cylinders (radial contacts only), can leave a free DOF without any
-            # stiffness (one roller loaded): that state is no answer, however small its
+            # A free DOF without any stiffness: that state is no answer, however small its
             # residual.
             out = out._replace(status=SolveStatus.NO_STIFFNESS)
         spent = log.spent
@@ -394,6 +400,11 @@ class BearingModel:
         step, d_w, du, _ = joint_step(self.rollers, ev, r_g, free, sc.ring, PLAY_LIMITS)
         return out.delta + step, out.w + clip_to_ring(du, d_w, FAST_ROLLER_REACH,
                                                       0.5 * self.geometry.l_we)
+
+    def _may_lack_stiffness(self) -> bool:
+        # One row, or cylinders (radial contacts only), can leave a free DOF without any
+        # stiffness: one roller loaded.
+        return self.geometry.n_rows == 1 or self.config.bearing_type == 'crb'
 
     def _cold_handoff(self, loads, free, delta, w, opts, bounds, handoff=COLD_HANDOFF):
         """
