@@ -122,8 +122,9 @@ def test_light_loads_with_play_converge_from_a_heavier_load(loads, play):
     r = model.solve(LoadCase.from_components(**loads),
                     options=SolverOptions(max_time_s=RUNAWAY_S))
     assert r.converged, r.status
-    # (21-62 measured, My = 1 kN m 239 and 774: its raise ends short at a fold and the
-    # lowering finishes it; near folds the path follows the last digits of the arithmetic.)
+    # (7-44 measured, My = 1 kN m 90 and 104; before the rigid stop up to 774, where the raise
+    # ended short at a fold and the lowering finished it: near folds the path follows the last
+    # digits of the arithmetic.)
     assert r.evaluations <= 1000
     # The rollers floating in the play hand their vanishing regularisation k_reg w (1e-3 N/mm
     # times their rest-pose motion) to the inner ring only: measured 0.036 N at 100 um and

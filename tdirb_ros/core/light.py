@@ -16,17 +16,18 @@
 Light loads (below LIGHT_LOAD): the strategies that carry a solve to them.
 
 Under a light load few rollers touch, barely, and with play the ring floats in it; the friction
-law then has several equilibria on branches that fold (docs/model.md, known limits). Two
-continuations reach them from a state the cold strategies find (docs/solver.md, strategies 2
-and 2a):
+law then has several equilibria on branches that fold (docs/model.md, known limits). Without
+friction, :func:`from_rigid_stop` starts where a rigid ring would rest in its play; with it,
+two continuations reach them from a state the cold strategies find (docs/solver.md,
+strategies 2b, 3 and 3a):
 
 * :func:`friction_raised` - from the frictionless equilibrium (a twin model), the friction
-  taken at once, by a pseudo-transient flow, or raised to the case's own, past the folds of
-  its branch where needed;
+  taken at once, by a pseudo-transient flow, or raised to the case's own (its loads on a
+  small detour), past the folds of its branch where needed;
 * :func:`lowered_load` - from the same case at :func:`start_load`, the load lowered.
 
-Both take the :class:`~.solver.BearingModel` whose solve they serve and use its play and
-hand-off strategies.
+All take the :class:`~.solver.BearingModel` whose solve they serve; the continuations use its
+play and hand-off strategies.
 """
 
 from __future__ import annotations

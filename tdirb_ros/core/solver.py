@@ -19,7 +19,8 @@ A solve tries strategies in order until one converges (docs/solver.md):
 
 1. warm starts only: the fast Newton (:func:`.newton.fast_newton`) from the previous
    solution; then the same in CONTINUATION_PARTS equal steps from the previous case;
-2. a light load (below LIGHT_LOAD; :mod:`.light`): with play and friction, first solved
+2. a light load (below LIGHT_LOAD; :mod:`.light`): with play and without friction, from the
+   rigid stop in its play by a pseudo-transient flow; with play and friction, first solved
    without raceway friction, then with it (at once, by a pseudo-transient flow, or raised);
    else, or where that ends short, solved at
    a heavier load (:func:`.light.start_load`) and lowered; with play, where both fail, a raise
