@@ -368,7 +368,7 @@ def test_the_rigid_stop_is_the_most_work_the_play_allows(case):
     loads = np.array(case.loads) * LOAD_TO_INTERNAL
     prescribed = np.array([0.0 if p is None else p for p in case.prescribed]) \
         * DISPLACEMENT_TO_INTERNAL
-    delta = rigid_stop(model.rollers, loads, case.free, prescribed)
+    delta = rigid_stop(model.rollers, loads, case.free, prescribed)[0]
     work = float(np.array(case.loads) @ (delta / DISPLACEMENT_TO_INTERNAL))
     per_newton = load_measure(loads, model.geometry.r_c)
     more = (work - _most_work(model, case)) / per_newton

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Numerical core of tdirb_ros: the sliced quasi-static TDI bearing model (numpy/scipy only).
+Numerical core of tdirb_ros: the sliced quasi-static TDI bearing model (numpy only).
 
 No ROS, no rosbags, no messages here: this package imports nothing but numpy, PyYAML and the
 standard library, so it runs on any Python.

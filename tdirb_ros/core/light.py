@@ -92,10 +92,10 @@ def from_rigid_stop(model, loads, free, prescribed, target, opts, bounds, log):
     overshoot along the modes of a ring held by a few barely loaded rollers). Returns the
     attempt (in ``log``), or None where the program has no optimum.
     """
-    delta = rigid_stop(model.rollers, loads, free, prescribed)
-    if delta is None:
+    stop = rigid_stop(model.rollers, loads, free, prescribed)
+    if stop is None:
         return None
-    w = model.rollers.rest_pose(model.contact.u(delta))
+    delta, w = stop
     return log.add(pseudo_transient(model.rollers, loads, free, delta, w, target, opts, bounds))
 
 

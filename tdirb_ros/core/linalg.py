@@ -115,8 +115,9 @@ def most_along(a, h, c, max_pivots: int = LP_PIVOTS):
     rhs = np.abs(c)
     basis = list(range(m, m + n))                                   # the artificial columns
     zero = LP_ZERO * max(float(np.abs(h).max()), 1.0)
-    for phase_cost in (np.concatenate([np.zeros(m), np.ones(n)]),
-                       np.concatenate([h, np.full(n, np.inf)])):
+    phases = ((True, np.concatenate([np.zeros(m), np.ones(n)])),    # (first, column costs)
+              (False, np.concatenate([h, np.full(n, np.inf)])))      # (artificials barred)
+    for first, phase_cost in phases:
         stall = 0
         for _ in range(max_pivots):
             b_inv = np.linalg.inv(columns[:, basis])
@@ -141,7 +142,7 @@ def most_along(a, h, c, max_pivots: int = LP_PIVOTS):
             basis[leave] = enter
         else:
             return None
-        if phase_cost[m] == 1.0 and values @ cost > zero * n:
+        if first and values @ cost > zero * n:
             return None                     # c is no positive sum of rows: unbounded
     lam = np.zeros(m + n)
     lam[basis] = np.maximum(values, 0.0)

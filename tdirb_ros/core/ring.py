@@ -120,6 +120,19 @@ def cold_start(rollers: RollerSolver, loads, free, prescribed, take_up_play=True
     return delta, w
 
 
+def like_units(geometry) -> np.ndarray:
+    """Return the ring DOFs' like units (5,): 1 for the translations, 1 / r_C for the tilts."""
+    return np.array([1.0, 1.0, 1.0, 1.0 / geometry.r_c, 1.0 / geometry.r_c])
+
+
+def rest_approaches(rollers: RollerSolver, delta):
+    """Return (the raceway slice approaches (n, 2, n_s), w) at ``delta``, rollers in rest pose."""
+    cm = rollers.contact
+    u = cm.u(delta)
+    w = rollers.rest_pose(u)
+    return cm.approaches(cm.rollers, u - w, w)[0], w
+
+
 def close_play(rollers: RollerSolver, delta, direction):
     """
     Move the ring from ``delta`` along ``direction`` (3,) until the play is taken up.
@@ -129,15 +142,13 @@ def close_play(rollers: RollerSolver, delta, direction):
     that of the bearing without play minus g. The ring goes to where m(t) = m(0) + g, found by
     secant steps (m is piecewise linear). Returns (delta, w) with the rollers in rest pose.
     """
-    cm = rollers.contact
     g = rollers.geometry.clearance
 
     def deepest(t):
         trial = delta.copy()
         trial[:3] += t * direction
-        u = cm.u(trial)
-        w = rollers.rest_pose(u)
-        return float(cm.approaches(cm.rollers, u - w, w)[0].max()), trial, w
+        approach, w = rest_approaches(rollers, trial)
+        return float(approach.max()), trial, w
 
     target = deepest(0.0)[0] + g
     t_a, m_a = 0.0, target - g
@@ -151,7 +162,7 @@ def close_play(rollers: RollerSolver, delta, direction):
     return trial, w
 
 
-def rigid_stop(rollers: RollerSolver, loads, free, prescribed) -> Optional[np.ndarray]:
+def rigid_stop(rollers: RollerSolver, loads, free, prescribed):
     """
     Return where a rigid bearing under ``loads`` comes to rest in its play, pushed elastic.
 
@@ -161,16 +172,15 @@ def rigid_stop(rollers: RollerSolver, loads, free, prescribed) -> Optional[np.nd
     F.delta: a linear program (:func:`.linalg.most_along`; None where it has no optimum, e.g.
     a free DOF that nothing holds). Its multipliers give the rigid roller loads; the ring is
     then pushed into the touching slices by the elastic approach each roller needs (Eq. (12)
-    inverted; least squares). Returns delta (5,), the prescribed DOFs at ``prescribed``.
+    inverted; least squares). Returns (delta, w): the prescribed DOFs at ``prescribed``, the
+    rollers in rest pose.
     """
     cm, g = rollers.contact, rollers.geometry
     idx = np.flatnonzero(free)
-    unit = np.where(np.arange(5) < 3, 1.0, 1.0 / g.r_c)[idx]      # 1 mm at the contact radius
+    unit = like_units(g)[idx]                   # 1 mm at the contact radius
 
     def approaches(delta):              # the inner (= outer) approach of every slice
-        u = cm.u(delta)
-        w = rollers.rest_pose(u)
-        return cm.approaches(cm.rollers, u - w, w)[0][:, 0, :].reshape(-1)
+        return rest_approaches(rollers, delta)[0][:, 0, :].reshape(-1)
 
     base = np.where(free, 0.0, prescribed)
     b = approaches(base)
@@ -192,7 +202,7 @@ def rigid_stop(rollers: RollerSolver, loads, free, prescribed) -> Optional[np.nd
     delta[idx] += x * unit
     if touching.any():
         delta[idx] += np.linalg.lstsq(a[touching], need[touching], rcond=None)[0] * unit
-    return delta
+    return delta, rollers.rest_pose(cm.u(delta))
 
 
 def condense(rollers: RollerSolver, ev, accepted=None, locked=None):
@@ -225,7 +235,7 @@ def stiffless_dof(rollers: RollerSolver, ev, free) -> Optional[int]:
     idx = np.flatnonzero(free)
     if idx.size == 0:
         return None
-    units = np.array([1.0, 1.0, 1.0, 1.0 / rollers.geometry.r_c, 1.0 / rollers.geometry.r_c])
+    units = like_units(rollers.geometry)
     k_c = condense(rollers, ev)[0][np.ix_(idx, idx)] * np.outer(units[idx], units[idx])
     values, vectors = np.linalg.eigh(0.5 * (k_c + k_c.T))
     scale = np.abs(values).max()
