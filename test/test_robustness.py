@@ -27,8 +27,8 @@ from tdirb_ros.core import BearingConfig, BearingModel, load_config, LoadCase, S
 from tdirb_ros.core import folds, light, newton, ring, solver
 from tdirb_ros.core.attempts import AttemptLog, Bounds, in_steps
 from tdirb_ros.core.units import LOAD_TO_INTERNAL
-from tools.robustness import CELLS, light_cases, ONE_ROW_CELLS, outer_ring_imbalance, \
-    PAIR_CELLS, pressed, random_cases, SEED, sweep
+from tools.robustness import CELLS, light_cases, light_walk, ONE_ROW_CELLS, \
+    outer_ring_imbalance, PAIR_CELLS, pressed, random_cases, SEED, sweep
 
 CASES_PER_CELL = 12
 # The worst cold solve of a sweep, in whole-bearing evaluations (machine-free), for every cell,
@@ -85,8 +85,32 @@ def test_a_lowering_step_the_fast_path_cannot_take_flows_there():
     assert outer_ring_imbalance(model, r) <= 1e-5
 
 
-def _check_sweep(overrides, cases, preset=None):
-    stats = sweep(overrides, cases, preset=preset)
+@pytest.mark.parametrize('play', [0.0, 10e-6], ids=['no play', '10 um'])
+def test_a_warm_walk_of_light_loads_converges_balanced_and_bounded(play):
+    # A stream of light loads, each solve warm-started from the one before (measured: at
+    # most 69 evaluations without play, 126 at 10 um, the first, cold, solve among them).
+    _check_sweep({'raceway_clearance_m': play}, light_walk(2 * CASES_PER_CELL), warm=True)
+
+
+def test_a_warm_light_load_with_play_is_carried_from_the_case_before(monkeypatch):
+    # At 50 um the light walk's ring is mostly held tilted across its play, a state that
+    # moves steeply with the load: the fast path's jump from the case before misses it.
+    # Carried in steps, the 23 warm solves took at most 241 evaluations and 1 505 in all;
+    # without that, the cold strategies took 5 621 (measured).
+    overrides, cases = {'raceway_clearance_m': 50e-6}, light_walk(2 * CASES_PER_CELL)
+    carried = sweep(overrides, cases, warm=True)
+    assert carried.failed == 0, carried.statuses
+    assert max(carried.imbalance) <= 1e-5
+    assert max(carried.evaluations[1:]) <= MAX_EVALUATIONS
+    monkeypatch.setattr(solver, 'carried_warm', lambda *args: None)
+    cold = sweep(overrides, cases, warm=True)
+    # Within twice the measured work, and under half of the work without the carry (0.27).
+    assert sum(carried.evaluations[1:]) <= 2 * 1505
+    assert sum(carried.evaluations[1:]) < 0.5 * sum(cold.evaluations[1:])
+
+
+def _check_sweep(overrides, cases, preset=None, warm=False):
+    stats = sweep(overrides, cases, preset=preset, warm=warm)
     assert stats.failed == 0, stats.statuses
     # The outer-ring check (C5) holds on every solve: 1e-5 of F_ref.
     assert max(stats.imbalance) <= 1e-5

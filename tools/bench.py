@@ -147,13 +147,15 @@ def _robustness_section(cases_per_cell=200):
     """Cold solves of seeded random cases for every setting (tools/robustness.py)."""
     from .robustness import MAX_EVALUATIONS, table
     steal = StealMeter()
-    return ['', f'## Robustness (cold solves, {cases_per_cell} seeded cases per cell, '
-            f'a bound of {MAX_EVALUATIONS:g} evaluations per solve)', '',
+    return ['', f'## Robustness (cold solves and warm chains, {cases_per_cell} seeded cases '
+            f'per cell, a bound of {MAX_EVALUATIONS:g} evaluations per solve)', '',
             'Loads: Fx U(100, 1500) kN, Fy U(+-300) kN, Fz U(+-800) kN; free tilt with |M| <= '
             '400 kN m or prescribed |tilt| <= 4 mrad, in a random direction '
             '(`python -m tools.robustness -n N`); the one-row TRB with its tilts prescribed and '
             'Fz >= 1.1 Fr tan(alpha_o), the CRB preset under |F| U(3, 20) kN and |M| <= 10 N m '
-            'with every DOF but z free. Evaluations in whole-bearing equivalents; the '
+            'with every DOF but z free; the light walks are chains of light loads, each solve '
+            'warm-started from the one before (none after a failure, as in the node). '
+            'Evaluations in whole-bearing equivalents; the '
             'imbalance is the outer-ring check (tolerance 1e-5).', ''] \
         + table(cases_per_cell) + ['', steal.line(), '']
 

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Seeded robustness sweeps of cold solves over every setting the tool accepts.
+Seeded robustness sweeps of cold solves over every setting the tool accepts, and warm chains.
 
 Free and prescribed tilt, as a new user would try them (``make bench`` runs 200 cases per
 cell, the tests fewer).
@@ -87,6 +87,33 @@ LIGHT_CELLS: Tuple[Tuple[str, Dict, Optional[str], range], ...] = (
     ('light loads, trb_pair_example, clearance 50 um', {'raceway_clearance_m': 50e-6},
      'trb_pair_example', range(1)),
 )
+# Light loads as a stream brings them (light_walk), each solve warm-started from the one
+# before as the node and the replay do: without play, and with the play of a worn bearing.
+# (name, overrides)
+LIGHT_WALK_CELLS: Tuple[Tuple[str, Dict], ...] = (
+    ('light walk (warm)', {}),
+    ('light walk (warm), clearance 50 um', {'raceway_clearance_m': 50e-6}),
+    ('light walk (warm), clearance 100 um', {'raceway_clearance_m': 100e-6}),
+)
+# The walk stays light: |F| at most this (N), below LIGHT_LOAD with its moments.
+LIGHT_WALK_FORCE = 8e3
+
+
+def light_walk(n: int, seed: int = SEED) -> List[LoadCase]:
+    """
+    Return ``n`` seeded light loads in a chain, every DOF free: a random walk.
+
+    From F = (3, -1, 1) kN and M = (100, 0) N m, each step adds 200 N per force and 30 N m per
+    moment (standard deviations), |F| held to LIGHT_WALK_FORCE and |M| to 1 kN m per component.
+    """
+    rng = np.random.default_rng(seed + 3)
+    loads, cases = np.array([3e3, -1e3, 1e3, 100.0, 0.0]), []
+    for _ in range(n):
+        loads += rng.normal(size=5) * [200.0, 200.0, 200.0, 30.0, 30.0]
+        loads[:3] *= min(1.0, LIGHT_WALK_FORCE / float(np.linalg.norm(loads[:3])))
+        loads[3:] = np.clip(loads[3:], -1e3, 1e3)
+        cases.append(LoadCase(tuple(float(v) for v in loads)))
+    return cases
 
 
 def light_cases(n: int, seed: int = SEED) -> List[LoadCase]:
@@ -181,13 +208,21 @@ def outer_ring_imbalance(model: BearingModel, result) -> float:
     return float(np.max(np.abs((result.outer_ring_reaction - result.load) * scale))) / f_ref
 
 
-def sweep(overrides: Dict, cases: List[LoadCase], preset: Optional[str] = None) -> CellStats:
-    """Solve every case cold on a model with ``overrides`` (of ``preset``); return the stats."""
+def sweep(overrides: Dict, cases: List[LoadCase], preset: Optional[str] = None,
+          warm: bool = False) -> CellStats:
+    """
+    Solve every case on a model with ``overrides`` (of ``preset``); return the stats.
+
+    Cold, or with ``warm`` each from the state of the case before (none after a failure: as
+    the node does).
+    """
     model = BearingModel(load_config(preset, overrides))
     stats = CellStats()
     options = SolverOptions(max_evaluations=MAX_EVALUATIONS)
+    state = None
     for case in cases:
-        result = model.solve(case, options=options)
+        result = model.solve(case, start=state, options=options)
+        state = result.state if warm and result.converged else None
         stats.statuses.append(str(result.status))
         stats.evaluations.append(result.evaluations)
         stats.times.append(result.solve_time)
@@ -201,19 +236,21 @@ def table(n: int, out=sys.stderr) -> List[str]:
     lines = ['| setting | tilt | cases | not converged | median / p99 / max evaluations | '
              'median / max time ms | worst outer-ring imbalance / F_ref |',
              '|---|---|---|---|---|---|---|']
-    runs = [(name, overrides, prescribed, random_cases(n, prescribed), None)
+    runs = [(name, overrides, prescribed, random_cases(n, prescribed), None, False)
             for name, overrides in CELLS for prescribed in (False, True)]
-    runs += [(name, overrides, prescribed, random_cases(n, prescribed), 'trb_pair_example')
-             for name, overrides in PAIR_CELLS for prescribed in (False, True)]
-    runs += [(name, overrides, True, pressed(random_cases(n, True)), None)
+    runs += [(name, overrides, prescribed, random_cases(n, prescribed), 'trb_pair_example',
+              False) for name, overrides in PAIR_CELLS for prescribed in (False, True)]
+    runs += [(name, overrides, True, pressed(random_cases(n, True)), None, False)
              for name, overrides in ONE_ROW_CELLS]
-    runs += [(name, overrides, False, crb_cases(n), 'crb_n305_example')
+    runs += [(name, overrides, False, crb_cases(n), 'crb_n305_example', False)
              for name, overrides in CRB_CELLS]
     runs += [(name, overrides, False, [case for offset in seeds
                                        for case in light_cases(n, SEED + offset)],
-              preset) for name, overrides, preset, seeds in LIGHT_CELLS]
-    for name, overrides, prescribed, cases, preset in runs:
-        stats = sweep(overrides, cases, preset=preset)
+              preset, False) for name, overrides, preset, seeds in LIGHT_CELLS]
+    runs += [(name, overrides, False, light_walk(n), None, True)
+             for name, overrides in LIGHT_WALK_CELLS]
+    for name, overrides, prescribed, cases, preset, warm in runs:
+        stats = sweep(overrides, cases, preset=preset, warm=warm)
         ev, t = np.array(stats.evaluations), np.array(stats.times) * 1e3
         reasons = sorted({s for s in stats.statuses if not s.startswith('converged')})
         failed = f'{stats.failed}' + (f' ({", ".join(reasons)})' if reasons else '')

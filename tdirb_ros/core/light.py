@@ -16,11 +16,13 @@
 Light loads (below LIGHT_LOAD): the strategies that carry a solve to them.
 
 Under a light load few rollers touch, barely, and with play the ring floats in it; the friction
-law then has several equilibria on branches that fold (docs/model.md, known limits). Without
-friction, :func:`from_rigid_stop` starts where a rigid ring would rest in its play; with it,
-two continuations reach them from a state the cold strategies find (docs/solver.md,
-strategies 2b, 3 and 3a):
+law then has several equilibria on branches that fold (docs/model.md, known limits). A warm
+start with play is carried from the case before; from cold, without friction,
+:func:`from_rigid_stop` starts where a rigid ring would rest in its play, and with it two
+continuations reach them from a state the cold strategies find (docs/solver.md, strategies
+1 and 2):
 
+* :func:`carried_warm` - a warm start with play: from the case before, the load in steps;
 * :func:`friction_raised` - from the frictionless equilibrium (a twin model), the friction
   taken at once, by a pseudo-transient flow, or raised to the case's own (its loads on a
   small detour), past the folds of its branch where needed;
@@ -71,6 +73,11 @@ FRICTION_RAISE_DECADES = 3.0
 # Mallet-Paret & Yorke, 1978). Small: it need only make the path generic.
 DETOUR_SHARE = 1.4e-4
 DETOUR_DIRECTION = np.array([0.146, -0.153, 0.744, 0.122, -0.622])
+# A warm light load with play that the fast path cannot reach from the case before is carried
+# there in steps of the load: the first a quarter of the way, the smallest 1/64 (the fewest
+# evaluations over the light walks at 50 and 100 um: BENCHMARKS.md history).
+CARRY_FIRST_STEP = 0.25
+CARRY_MIN_STEP = 1.0 / 64.0
 
 
 def start_load(geometry) -> float:
@@ -97,6 +104,32 @@ def from_rigid_stop(model, loads, free, prescribed, target, opts, bounds, log):
         return None
     delta, w = stop
     return log.add(pseudo_transient(model.rollers, loads, free, delta, w, target, opts, bounds))
+
+
+def carried_warm(model, cache, loads, free, start, target, opts, bounds, log):
+    """
+    Solve a warm light load with play by carrying the case before (``cache``) to it in steps.
+
+    With play, light loads are often held by a ring tilted across its play, a state that moves
+    steeply with the load (docs/model.md): the fast path's one jump from the case before
+    misses it, and the cold strategies take hundreds of evaluations or more. Here the loads
+    (and the prescriptions) go from the case before to this one in adaptive steps
+    (:func:`.attempts.in_steps`, secant predictor), each a fast solve with the friction
+    mobilisation of its own load, from ``start`` (that case's attempt). Returns the attempt
+    at the case (in ``log``) or None.
+    """
+    before, before_target = cache.loads, cache.delta
+
+    def carry(prev, _, to):
+        step_loads = before + to * (loads - before)
+        f_ref = scales(model.rollers, step_loads, free).f_ref
+        with model.contact.mobilised_friction(model.contact.light_load_mobilisation(f_ref)):
+            return fast_newton(model.rollers, step_loads, free, prev.delta, prev.w,
+                               before_target + to * (target - before_target), opts)
+
+    out, done = in_steps(start, 1.0, CARRY_MIN_STEP, carry, log, bounds,
+                         first=CARRY_FIRST_STEP, secant=True)
+    return log.add(out) if done == 1.0 else None
 
 
 def friction_raised(model, case, loads, free, target, q_m, opts, bounds, log):

@@ -18,7 +18,8 @@
 A solve tries strategies in order until one converges (docs/solver.md):
 
 1. warm starts only: the fast Newton (:func:`.newton.fast_newton`) from the previous
-   solution; then the same in CONTINUATION_PARTS equal steps from the previous case;
+   solution; then the same in CONTINUATION_PARTS equal steps from the previous case; for a
+   light load with play, then in adaptive steps (:func:`.light.carried_warm`);
 2. a light load (below LIGHT_LOAD; :mod:`.light`): with play and without friction, from the
    rigid stop in its play by a pseudo-transient flow; with play and friction, first solved
    without raceway friction, then with it (at once, by a pseudo-transient flow, or raised);
@@ -48,8 +49,8 @@ from .bearing_types import case_problem, implied_case
 from .config import BearingConfig
 from .contact import ContactModel
 from .geometry import build_geometry
-from .light import friction_raised, friction_raised_again, from_rigid_stop, LIGHT_LOAD, \
-    lowered_load
+from .light import carried_warm, friction_raised, friction_raised_again, from_rigid_stop, \
+    LIGHT_LOAD, lowered_load
 from .linalg import solve_batched
 from .loadcase import InputError, LoadCase, SolverOptions
 from .newton import (continuation, fast_newton, FAST_ROLLER_REACH, nested_newton,
@@ -178,6 +179,16 @@ class BearingModel:
                     and np.array_equal(cache.free, free):
                 out = log.add(continuation(self.rollers, loads, delta, free, previous[0], w,
                                            cache, opts, CONTINUATION_PARTS))
+            before = start.cache      # (its friction mobilisation differs under light loads)
+            if not out.status.converged and self.geometry.clearance > 0.0 \
+                    and 0.0 < load_measure(loads, self.geometry.r_c) < LIGHT_LOAD \
+                    and before is not None and before.geometry is self.geometry \
+                    and np.array_equal(before.free, free):
+                # 1a. A warm light load with play: carried from the case before in steps.
+                carried = carried_warm(self, before, loads, free, out._replace(
+                    delta=previous[0], w=w), delta, opts, bounds, log)
+                if carried is not None:
+                    out = carried
         cold = None                     # the cold start, when a warm one did not settle it
         if not settled():
             cold = cold_start(self.rollers, loads, free, prescribed) if previous is not None \
