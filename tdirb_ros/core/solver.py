@@ -162,6 +162,7 @@ class BearingModel:
             delta[~free] = prescribed[~free]
         log = AttemptLog(delta, free)
         out = None
+        light_load = 0.0 < load_measure(loads, self.geometry.r_c) < LIGHT_LOAD
 
         def settled():
             return out is not None and (out.status.converged or out.status.out_of_bounds)
@@ -170,21 +171,19 @@ class BearingModel:
             # 1. The fast path starts from the previous state itself (old prescribed values)
             # and moves the prescribed DOFs within its steps; the state's own final evaluation
             # (same model, same point) saves the first one.
-            cache = start.cache if start.cache is not None \
-                and start.cache.geometry is self.geometry \
-                and start.cache.mobilisation == q_m else None
+            before = start.cache if start.cache is not None \
+                and start.cache.geometry is self.geometry else None
+            cache = before if before is not None and before.mobilisation == q_m else None
             out = log.add(fast_newton(self.rollers, loads, free, previous[0], w, delta, opts,
                                       cache and cache.evaluation))
             if not out.status.converged and cache is not None \
                     and np.array_equal(cache.free, free):
                 out = log.add(continuation(self.rollers, loads, delta, free, previous[0], w,
                                            cache, opts, CONTINUATION_PARTS))
-            before = start.cache      # (its friction mobilisation differs under light loads)
-            if not out.status.converged and self.geometry.clearance > 0.0 \
-                    and 0.0 < load_measure(loads, self.geometry.r_c) < LIGHT_LOAD \
-                    and before is not None and before.geometry is self.geometry \
-                    and np.array_equal(before.free, free):
-                # 1a. A warm light load with play: carried from the case before in steps.
+            if not out.status.converged and light_load and self.geometry.clearance > 0.0 \
+                    and before is not None and np.array_equal(before.free, free):
+                # A warm light load with play: carried from the case before in steps (its
+                # friction mobilisation differs under light loads: ``before``, not ``cache``).
                 carried = carried_warm(self, before, loads, free, out._replace(
                     delta=previous[0], w=w), delta, opts, bounds, log)
                 if carried is not None:
@@ -194,8 +193,7 @@ class BearingModel:
             cold = cold_start(self.rollers, loads, free, prescribed) if previous is not None \
                 else (delta, w)
         nearest = None
-        measure = 0.0 if settled() else load_measure(loads, self.geometry.r_c)
-        light = 0.0 < measure < LIGHT_LOAD
+        light = light_load and not settled()
         plain = None                    # the frictionless equilibrium, once solved
         first_failed = False            # the raise failed at its first step
         lowest = None                   # the lowering's attempt at the lowest load it reached
