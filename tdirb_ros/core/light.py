@@ -20,7 +20,7 @@ law then has several equilibria on branches that fold (docs/model.md, known limi
 start with play is carried from the case before; from cold, without friction,
 :func:`from_rigid_stop` starts where a rigid ring would rest in its play, and with it two
 continuations reach them from a state the cold strategies find (docs/solver.md, strategies
-1 and 2):
+2a-3a):
 
 * :func:`carried_warm` - a warm start with play: from the case before, the load in steps;
 * :func:`friction_raised` - from the frictionless equilibrium (a twin model), the friction
@@ -74,10 +74,16 @@ FRICTION_RAISE_DECADES = 3.0
 DETOUR_SHARE = 1.4e-4
 DETOUR_DIRECTION = np.array([0.146, -0.153, 0.744, 0.122, -0.622])
 # A warm light load with play that the fast path cannot reach from the case before is carried
-# there in steps of the load: the first a quarter of the way, the smallest 1/64 (the fewest
-# evaluations over the light walks at 50 and 100 um: BENCHMARKS.md history).
+# there in steps of the load: the first a quarter of the way, the smallest 1/64 (1/256 gave the
+# same median on the light walk at 100 um: BENCHMARKS.md history).
 CARRY_FIRST_STEP = 0.25
 CARRY_MIN_STEP = 1.0 / 64.0
+
+
+def own_friction(model, loads, free):
+    """Evaluate with the light-load friction mobilisation of ``loads`` themselves (a block)."""
+    f_ref = scales(model.rollers, loads, free).f_ref
+    return model.contact.mobilised_friction(model.contact.light_load_mobilisation(f_ref))
 
 
 def start_load(geometry) -> float:
@@ -122,8 +128,7 @@ def carried_warm(model, cache, loads, free, start, target, opts, bounds, log):
 
     def carry(prev, _, to):
         step_loads = before + to * (loads - before)
-        f_ref = scales(model.rollers, step_loads, free).f_ref
-        with model.contact.mobilised_friction(model.contact.light_load_mobilisation(f_ref)):
+        with own_friction(model, step_loads, free):
             return fast_newton(model.rollers, step_loads, free, prev.delta, prev.w,
                                before_target + to * (target - before_target), opts)
 
@@ -268,13 +273,9 @@ def lowered_load(model, loads, free, prescribed, target, opts, bounds, log, brie
     continues from there along the curve past its fold (:func:`.folds.past_folds`) and
     returns that attempt, else None).
     """
-    def own_friction(scale):        # each load with its own friction mobilisation
-        f_ref = scales(model.rollers, loads * scale, free).f_ref
-        return model.contact.mobilised_friction(model.contact.light_load_mobilisation(f_ref))
-
     factor = start_load(model.geometry) / load_measure(loads, model.geometry.r_c)
     for start in (factor, HEAVIER_START * factor):
-        with own_friction(start):
+        with own_friction(model, loads * start, free):
             if model.geometry.clearance > 0.0:
                 # (the start of a lowering hands over later: with PLAY_HANDOFF a
                 # moment of 1 kN m at 100 um took 305 evaluations instead of 111)
@@ -293,7 +294,7 @@ def lowered_load(model, loads, free, prescribed, target, opts, bounds, log, brie
 
     def lower(prev, _, to):
         scale = 10.0 ** (decades - to) if to < decades else 1.0
-        with own_friction(scale):
+        with own_friction(model, loads * scale, free):
             out = fast_newton(model.rollers, loads * scale, free, prev.delta, prev.w,
                               target, opts)
             play = model.geometry.clearance > 0.0
@@ -325,7 +326,7 @@ def lowered_load(model, loads, free, prescribed, target, opts, bounds, log, brie
         # parameter, its own friction mobilisation at each).
         def family(t):
             scale = 10.0 ** (decades - t) if t < decades else 1.0
-            return loads * scale, own_friction(scale)
+            return loads * scale, own_friction(model, loads * scale, free)
         past = past_folds(model.rollers, family, free, out, lowered, decades, opts, bounds)
         log.count(past)
         return past
