@@ -88,7 +88,7 @@ def test_a_lowering_step_the_fast_path_cannot_take_flows_there():
 @pytest.mark.parametrize('play', [0.0, 10e-6], ids=['no play', '10 um'])
 def test_a_warm_walk_of_light_loads_converges_balanced_and_bounded(play):
     # A stream of light loads, each solve warm-started from the one before (measured: at
-    # most 69 evaluations without play, 126 at 10 um, the first, cold, solve among them).
+    # most 41 evaluations without play, 126 at 10 um, the first, cold, solve among them).
     _check_sweep({'raceway_clearance_m': play}, light_walk(2 * CASES_PER_CELL), warm=True)
 
 
