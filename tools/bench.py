@@ -144,7 +144,7 @@ def _life_section(model):
 
 
 def _robustness_section(cases_per_cell=200):
-    """Cold solves of seeded random cases for every setting (tools/robustness.py)."""
+    """Cold solves of seeded random cases for every setting, and warm light walks."""
     from .robustness import MAX_EVALUATIONS, table
     steal = StealMeter()
     return ['', f'## Robustness (cold solves and warm chains, {cases_per_cell} seeded cases '

@@ -35,6 +35,7 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 
 from tdirb_ros.core import BearingConfig, BearingModel, load_config, LoadCase, SolverOptions
+from tdirb_ros.core.light import LIGHT_LOAD
 
 SEED = 20261215
 # Work bound of one solve in the sweeps, in whole-bearing evaluations: a solve that needs more
@@ -96,7 +97,7 @@ LIGHT_WALK_CELLS: Tuple[Tuple[str, Dict], ...] = (
     ('light walk (warm), clearance 100 um', {'raceway_clearance_m': 100e-6}),
 )
 # The walk stays light: |F| at most this (N), below LIGHT_LOAD with its moments.
-LIGHT_WALK_FORCE = 8e3
+LIGHT_WALK_FORCE = 0.8 * LIGHT_LOAD
 
 
 def light_walk(n: int, seed: int = SEED) -> List[LoadCase]:
@@ -236,21 +237,21 @@ def table(n: int, out=sys.stderr) -> List[str]:
     lines = ['| setting | tilt | cases | not converged | median / p99 / max evaluations | '
              'median / max time ms | worst outer-ring imbalance / F_ref |',
              '|---|---|---|---|---|---|---|']
-    runs = [(name, overrides, prescribed, random_cases(n, prescribed), None, False)
+    runs = [(name, overrides, prescribed, random_cases(n, prescribed), None)
             for name, overrides in CELLS for prescribed in (False, True)]
-    runs += [(name, overrides, prescribed, random_cases(n, prescribed), 'trb_pair_example',
-              False) for name, overrides in PAIR_CELLS for prescribed in (False, True)]
-    runs += [(name, overrides, True, pressed(random_cases(n, True)), None, False)
+    runs += [(name, overrides, prescribed, random_cases(n, prescribed), 'trb_pair_example')
+             for name, overrides in PAIR_CELLS for prescribed in (False, True)]
+    runs += [(name, overrides, True, pressed(random_cases(n, True)), None)
              for name, overrides in ONE_ROW_CELLS]
-    runs += [(name, overrides, False, crb_cases(n), 'crb_n305_example', False)
+    runs += [(name, overrides, False, crb_cases(n), 'crb_n305_example')
              for name, overrides in CRB_CELLS]
     runs += [(name, overrides, False, [case for offset in seeds
                                        for case in light_cases(n, SEED + offset)],
-              preset, False) for name, overrides, preset, seeds in LIGHT_CELLS]
-    runs += [(name, overrides, False, light_walk(n), None, True)
-             for name, overrides in LIGHT_WALK_CELLS]
-    for name, overrides, prescribed, cases, preset, warm in runs:
-        stats = sweep(overrides, cases, preset=preset, warm=warm)
+              preset) for name, overrides, preset, seeds in LIGHT_CELLS]
+    walks = [name for name, _ in LIGHT_WALK_CELLS]             # (solved warm)
+    runs += [(name, overrides, False, light_walk(n), None) for name, overrides in LIGHT_WALK_CELLS]
+    for name, overrides, prescribed, cases, preset in runs:
+        stats = sweep(overrides, cases, preset=preset, warm=name in walks)
         ev, t = np.array(stats.evaluations), np.array(stats.times) * 1e3
         reasons = sorted({s for s in stats.statuses if not s.startswith('converged')})
         failed = f'{stats.failed}' + (f' ({", ".join(reasons)})' if reasons else '')

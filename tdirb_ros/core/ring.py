@@ -195,8 +195,7 @@ def rigid_stop(rollers: RollerSolver, loads, free, prescribed):
     # that load spread over the whole length (the crown only makes it deeper: the push falls
     # short, not past).
     lam = lam.reshape(g.n_total, -1)
-    need = np.repeat(((0.5 * lam.sum(axis=1) / (g.n_slices * cm.cdl)) ** 0.9)[:, None],
-                     lam.shape[1], axis=1).reshape(-1)
+    need = np.repeat((0.5 * lam.sum(axis=1) / (g.n_slices * cm.cdl)) ** 0.9, lam.shape[1])
     touching = lam.reshape(-1) > 0.0
     delta = base.copy()
     delta[idx] += x * unit

@@ -203,7 +203,9 @@ class BearingModel:
             # 2. A light load with play and without friction: from the rigid stop in its play
             # (not where a free DOF may have no stiffness: that stop would hold it by a
             # roller of almost no load, and the strategies below say so).
-            out = from_rigid_stop(self, loads, free, prescribed, delta, opts, bounds, log)
+            stopped = from_rigid_stop(self, loads, free, prescribed, delta, opts, bounds, log)
+            if stopped is not None:
+                out = stopped
         if light and self.geometry.clearance > 0.0 and q_m > 0.0 and not settled():
             # 2. A light load with play and friction: its friction-held states lie on
             # branches that fold. Solved without raceway friction, then with it raised.
